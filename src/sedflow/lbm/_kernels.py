@@ -1,0 +1,261 @@
+"""Numba kernels of the D3Q19 TRT/BGK solver: arrays and scalars in, arrays out, no I/O.
+
+Storage
+-------
+Populations are stored as deviations ``h_q = f_q - w_q`` in one flat array ``ff`` of length ``19 n``
+(structure of arrays: population ``q`` of pore node ``i`` is ``ff[q * n + i]``), updated in place with
+the AA pattern (Bailey et al. 2009):
+
+* even step: every node reads its 19 populations from its own slots, collides, and writes the
+  post-collision population ``opp(q)`` into slot ``q`` (no neighbour access);
+* odd step: node ``i`` reads incoming population ``q`` from address ``aa[q - 1, i]`` and writes its
+  post-collision population ``opp(q)`` back to the same address.  ``aa`` (int32 or int64, shape
+  (18, n)) already encodes streaming, periodic wrap and halfway bounce-back
+  (see :func:`sedflow.lbm.sparse.aa_addresses`).
+
+Each node reads and writes exactly the addresses it owns in a step, so the update is race free and
+needs one population array only.  After an odd step the layout is the natural one (slot ``q`` holds
+the pre-collision population ``q``).
+
+Collision: two-relaxation-time with rates ``omega_plus`` (viscosity) and ``omega_minus``; BGK is
+``omega_minus == omega_plus``.  Forcing: Guo et al. (2002), split into symmetric and antisymmetric
+parts for TRT; velocity ``u = sum_q c_q f_q + F / 2`` (incompressible equilibrium, rho0 = 1).
+
+The collision loop is unrolled for the lattice order of :mod:`sedflow.lbm.lattice` and works on a
+block of ``B`` nodes copied to a thread-local buffer, so that LLVM sees constant strides and vectorises
+the loop over nodes.  Arithmetic runs in the storage precision (float32 or float64).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["B", "step_even", "step_odd", "velocity_stats", "velocity_field", "make_constants"]
+
+#: nodes per block of the thread-local buffer (a compile-time constant of the kernels)
+B = 128
+
+# floating-point flags: reassociation/contraction for vectorisation, but no assumption of finite
+# values, so that NaN/Inf from a diverging run propagate to the convergence check
+_FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+def make_constants(omega_plus: float, omega_minus: float, force, dtype) -> tuple:
+    """Return ``(cst, kp, km)`` arrays (``dtype``) consumed by the step kernels.
+
+    ``force`` is the body-force density (lattice units, 3 components).  ``kp[q]`` and ``km[q]`` are
+    the velocity-independent parts of the symmetric and antisymmetric Guo source for the first
+    population ``q`` of each opposite pair.
+    """
+    from .lattice import C, W
+
+    f = np.asarray(force, dtype=np.float64)
+    op, om = float(omega_plus), float(omega_minus)
+    w0, w1, w2 = W[0], W[1], W[7]
+    gp, gm = 1.0 - 0.5 * op, 1.0 - 0.5 * om
+    cst = np.array(
+        [
+            0.5 * op, 0.5 * om, op,
+            0.5 * f[0], 0.5 * f[1], 0.5 * f[2], f[0], f[1], f[2],
+            op * 4.5 * w1, op * 4.5 * w2, om * 3.0 * w1, om * 3.0 * w2,
+            op * w0, op * w1, op * w2, gp * 3.0 * w0, gp * 3.0 * w1, gp * 3.0 * w2, 1.5,
+        ],
+        dtype=dtype,
+    )
+    cf = C @ f
+    kp = (gp * 9.0 * W * cf).astype(dtype)
+    km = (gm * 3.0 * W * cf).astype(dtype)
+    return cst, kp, km
+
+
+@njit(cache=True, fastmath=_FM)
+def _collide_block(buf, m, cst, kp, km):  # pragma: no cover - compiled
+    """Collide ``m`` nodes held in ``buf`` (layout ``buf[q * B + j]``) and store them AA-swapped."""
+    hp, hm, op = cst[0], cst[1], cst[2]
+    hfx, hfy, hfz, fx, fy, fz = cst[3], cst[4], cst[5], cst[6], cst[7], cst[8]
+    e1, e2, m1, m2 = cst[9], cst[10], cst[11], cst[12]
+    wp0, wp1, wp2, sp0, sp1, sp2, c15 = cst[13], cst[14], cst[15], cst[16], cst[17], cst[18], cst[19]
+    kp1, kp3, kp5, kp7, kp9, kp11, kp13, kp15, kp17 = kp[1], kp[3], kp[5], kp[7], kp[9], kp[11], kp[13], kp[15], kp[17]
+    km1, km3, km5, km7, km9, km11, km13, km15, km17 = km[1], km[3], km[5], km[7], km[9], km[11], km[13], km[15], km[17]
+    for j in range(m):
+        h0 = buf[0 * B + j]
+        h1 = buf[1 * B + j]
+        h2 = buf[2 * B + j]
+        h3 = buf[3 * B + j]
+        h4 = buf[4 * B + j]
+        h5 = buf[5 * B + j]
+        h6 = buf[6 * B + j]
+        h7 = buf[7 * B + j]
+        h8 = buf[8 * B + j]
+        h9 = buf[9 * B + j]
+        h10 = buf[10 * B + j]
+        h11 = buf[11 * B + j]
+        h12 = buf[12 * B + j]
+        h13 = buf[13 * B + j]
+        h14 = buf[14 * B + j]
+        h15 = buf[15 * B + j]
+        h16 = buf[16 * B + j]
+        h17 = buf[17 * B + j]
+        h18 = buf[18 * B + j]
+        drho = h0 + h1 + h2 + h3 + h4 + h5 + h6 + h7 + h8 + h9 + h10 + h11 + h12 + h13 + h14 + h15 + h16 + h17 + h18
+        ux = (h1 + h7 + h9 + h11 + h13) - (h2 + h8 + h10 + h12 + h14) + hfx
+        uy = (h3 + h7 + h10 + h15 + h17) - (h4 + h8 + h9 + h16 + h18) + hfy
+        uz = (h5 + h11 + h14 + h15 + h18) - (h6 + h12 + h13 + h16 + h17) + hfz
+        usq = ux * ux + uy * uy + uz * uz
+        uf = ux * fx + uy * fy + uz * fz
+        base = drho - c15 * usq
+        a0 = wp0 * base - sp0 * uf
+        a1 = wp1 * base - sp1 * uf
+        a2 = wp2 * base - sp2 * uf
+        buf[j] = h0 - op * h0 + a0
+        cu = ux
+        pp = hp * (h1 + h2) - a1 - e1 * cu * cu - kp1 * cu
+        mm = hm * (h1 - h2) - m1 * cu - km1
+        buf[1 * B + j] = h2 - pp + mm
+        buf[2 * B + j] = h1 - pp - mm
+        cu = uy
+        pp = hp * (h3 + h4) - a1 - e1 * cu * cu - kp3 * cu
+        mm = hm * (h3 - h4) - m1 * cu - km3
+        buf[3 * B + j] = h4 - pp + mm
+        buf[4 * B + j] = h3 - pp - mm
+        cu = uz
+        pp = hp * (h5 + h6) - a1 - e1 * cu * cu - kp5 * cu
+        mm = hm * (h5 - h6) - m1 * cu - km5
+        buf[5 * B + j] = h6 - pp + mm
+        buf[6 * B + j] = h5 - pp - mm
+        cu = ux + uy
+        pp = hp * (h7 + h8) - a2 - e2 * cu * cu - kp7 * cu
+        mm = hm * (h7 - h8) - m2 * cu - km7
+        buf[7 * B + j] = h8 - pp + mm
+        buf[8 * B + j] = h7 - pp - mm
+        cu = ux - uy
+        pp = hp * (h9 + h10) - a2 - e2 * cu * cu - kp9 * cu
+        mm = hm * (h9 - h10) - m2 * cu - km9
+        buf[9 * B + j] = h10 - pp + mm
+        buf[10 * B + j] = h9 - pp - mm
+        cu = ux + uz
+        pp = hp * (h11 + h12) - a2 - e2 * cu * cu - kp11 * cu
+        mm = hm * (h11 - h12) - m2 * cu - km11
+        buf[11 * B + j] = h12 - pp + mm
+        buf[12 * B + j] = h11 - pp - mm
+        cu = ux - uz
+        pp = hp * (h13 + h14) - a2 - e2 * cu * cu - kp13 * cu
+        mm = hm * (h13 - h14) - m2 * cu - km13
+        buf[13 * B + j] = h14 - pp + mm
+        buf[14 * B + j] = h13 - pp - mm
+        cu = uy + uz
+        pp = hp * (h15 + h16) - a2 - e2 * cu * cu - kp15 * cu
+        mm = hm * (h15 - h16) - m2 * cu - km15
+        buf[15 * B + j] = h16 - pp + mm
+        buf[16 * B + j] = h15 - pp - mm
+        cu = uy - uz
+        pp = hp * (h17 + h18) - a2 - e2 * cu * cu - kp17 * cu
+        mm = hm * (h17 - h18) - m2 * cu - km17
+        buf[17 * B + j] = h18 - pp + mm
+        buf[18 * B + j] = h17 - pp - mm
+
+
+@njit(cache=True, parallel=True, fastmath=_FM)
+def step_even(ff, n, cst, kp, km):  # pragma: no cover - compiled
+    """AA even step: local collision, post-collision populations stored in opposite slots."""
+    nblk = (n + B - 1) // B
+    for b in prange(nblk):
+        i0 = b * B
+        m = min(B, n - i0)
+        buf = np.empty(19 * B, dtype=ff.dtype)
+        for q in range(19):
+            s = q * n + i0
+            for j in range(m):
+                buf[q * B + j] = ff[s + j]
+        _collide_block(buf, m, cst, kp, km)
+        for q in range(19):
+            s = q * n + i0
+            for j in range(m):
+                ff[s + j] = buf[q * B + j]
+
+
+@njit(cache=True, parallel=True, fastmath=_FM)
+def step_odd(ff, aa, n, cst, kp, km):  # pragma: no cover - compiled
+    """AA odd step: gather through ``aa``, collide, scatter back to the same addresses."""
+    nblk = (n + B - 1) // B
+    for b in prange(nblk):
+        i0 = b * B
+        m = min(B, n - i0)
+        buf = np.empty(19 * B, dtype=ff.dtype)
+        for j in range(m):
+            buf[j] = ff[i0 + j]
+        for q in range(1, 19):
+            row = aa[q - 1]
+            for j in range(m):
+                buf[q * B + j] = ff[row[i0 + j]]
+        _collide_block(buf, m, cst, kp, km)
+        for j in range(m):
+            ff[i0 + j] = buf[j]
+        for q in range(1, 19):
+            row = aa[q - 1]
+            for j in range(m):
+                ff[row[i0 + j]] = buf[q * B + j]
+
+
+@njit(cache=True, parallel=True)
+def velocity_stats(ff, n, hfx, hfy, hfz):  # pragma: no cover - compiled
+    """Sum of the velocity over all nodes (float64, 3) and max |u|^2, natural layout only."""
+    nblk = (n + B - 1) // B
+    part = np.zeros((nblk, 4))
+    for b in prange(nblk):
+        i0 = b * B
+        i1 = min(n, i0 + B)
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        mx = 0.0
+        for i in range(i0, i1):
+            ux, uy, uz = _node_velocity(ff, n, i)
+            ux += hfx
+            uy += hfy
+            uz += hfz
+            sx += ux
+            sy += uy
+            sz += uz
+            u2 = ux * ux + uy * uy + uz * uz
+            if not u2 <= mx:  # also catches NaN
+                mx = u2
+        part[b, 0] = sx
+        part[b, 1] = sy
+        part[b, 2] = sz
+        part[b, 3] = mx
+    out = np.zeros(4)
+    for b in range(nblk):
+        out[0] += part[b, 0]
+        out[1] += part[b, 1]
+        out[2] += part[b, 2]
+        if not part[b, 3] <= out[3]:
+            out[3] = part[b, 3]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _node_velocity(ff, n, i):  # pragma: no cover - compiled
+    """First moment sum_q c_q h_q of node ``i`` in float64 (natural layout)."""
+    h1, h2, h3, h4, h5, h6 = ff[n + i], ff[2 * n + i], ff[3 * n + i], ff[4 * n + i], ff[5 * n + i], ff[
+        6 * n + i
+    ]
+    h7, h8, h9, h10 = ff[7 * n + i], ff[8 * n + i], ff[9 * n + i], ff[10 * n + i]
+    h11, h12, h13, h14 = ff[11 * n + i], ff[12 * n + i], ff[13 * n + i], ff[14 * n + i]
+    h15, h16, h17, h18 = ff[15 * n + i], ff[16 * n + i], ff[17 * n + i], ff[18 * n + i]
+    ux = float(h1 + h7 + h9 + h11 + h13) - float(h2 + h8 + h10 + h12 + h14)
+    uy = float(h3 + h7 + h10 + h15 + h17) - float(h4 + h8 + h9 + h16 + h18)
+    uz = float(h5 + h11 + h14 + h15 + h18) - float(h6 + h12 + h13 + h16 + h17)
+    return ux, uy, uz
+
+
+@njit(cache=True, parallel=True)
+def velocity_field(ff, n, hfx, hfy, hfz, nodes, out):  # pragma: no cover - compiled
+    """Scatter the node velocities into ``out`` (float32, shape (3, nvox)) at flat ``nodes``."""
+    for i in prange(n):
+        ux, uy, uz = _node_velocity(ff, n, i)
+        k = nodes[i]
+        out[0, k] = ux + hfx
+        out[1, k] = uy + hfy
+        out[2, k] = uz + hfz
