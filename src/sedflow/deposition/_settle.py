@@ -596,8 +596,9 @@ def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly,
 
     ``drop_x, drop_y`` are entry points inside the box [m]; ``drop_tie`` uniform numbers in
     [0, 1) used only to break exact symmetries. ``state = [n_settled, top, r_max_stored]``
-    (float64) is updated in place; the batch ends early once ``top >= z_stop``. ``contacts[n, :3]`` receives the support ids (grain index,
-    ``FLOOR``, walls), ``NO_CONTACT`` padding.
+    (float64) is updated in place; the batch ends early once ``top >= z_stop``.
+    ``contacts[n, :3]`` receives the support ids (grain index, ``FLOOR``, walls),
+    ``NO_CONTACT`` padding.
 
     Returns ``(i, code)``: ``code = 0`` all done (``i = i1``); ``1`` a capacity (nodes, layers,
     output arrays) is short; ``2`` the candidate buffer overflowed; drop ``i`` is still to do.

@@ -168,8 +168,8 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
             n_before = int(state[0])
             j, code = _settle.deposit_batch(
                 j0, j1, dr, dx, dy, dt, eps_abs, tree.s0, box.lx, box.ly, periodic, walls,
-                z_stop, state, centres, radii, contacts, drop_index, tree.child, tree.head, tree.nxt,
-                tree.layer_root, tree.n_nodes, stack_node, stack_box, cand_idx, cand_sx,
+                z_stop, state, centres, radii, contacts, drop_index, tree.child, tree.head,
+                tree.nxt, tree.layer_root, tree.n_nodes, stack_node, stack_box, cand_idx, cand_sx,
                 cand_sy, counters)
             # drop_index is local to the block: make it global
             n_after = int(state[0])

@@ -306,7 +306,7 @@ def permeability(
         ``"walls"`` is not allowed on a flow axis.
     force : float or None
         Body-force density magnitude (lattice units).  None chooses it from the largest inscribed
-        pore radius so that the expected Ma <= 0.01 and Re <= 0.05.
+        pore radius so that the expected Ma <= 0.01 and Re <= 0.01.
     progress : bool
         Show a tqdm bar with the residual and MLUPS.
     return_velocity : bool
@@ -422,7 +422,7 @@ def permeability(
     radius = max(sparse.inscribed_radius_bound(domain), 0.5)
     cs = math.sqrt(CS2)
     if force is None:
-        g = min(0.01 * cs * 2.0 * nu / radius**2, 0.05 * nu**2 / radius**3)
+        g = min(0.01 * cs * 2.0 * nu / radius**2, 0.01 * nu**2 / radius**3)
     else:
         g = force
         ma_est = g * radius**2 / (2.0 * nu) / cs
