@@ -78,26 +78,31 @@ def _collide_block(buf, m, cst, kp, km):  # pragma: no cover - compiled
     wp0, wp1, wp2, sp0, sp1, sp2, c15 = cst[13], cst[14], cst[15], cst[16], cst[17], cst[18], cst[19]
     kp1, kp3, kp5, kp7, kp9, kp11, kp13, kp15, kp17 = kp[1], kp[3], kp[5], kp[7], kp[9], kp[11], kp[13], kp[15], kp[17]
     km1, km3, km5, km7, km9, km11, km13, km15, km17 = km[1], km[3], km[5], km[7], km[9], km[11], km[13], km[15], km[17]
+    u0, u1, u2, u3, u4 = np.uint64(0 * B), np.uint64(1 * B), np.uint64(2 * B), np.uint64(3 * B), np.uint64(4 * B)
+    u5, u6, u7, u8, u9 = np.uint64(5 * B), np.uint64(6 * B), np.uint64(7 * B), np.uint64(8 * B), np.uint64(9 * B)
+    u10, u11, u12, u13, u14 = np.uint64(10 * B), np.uint64(11 * B), np.uint64(12 * B), np.uint64(13 * B), np.uint64(14 * B)
+    u15, u16, u17, u18 = np.uint64(15 * B), np.uint64(16 * B), np.uint64(17 * B), np.uint64(18 * B)
     for j in range(m):
-        h0 = buf[0 * B + j]
-        h1 = buf[1 * B + j]
-        h2 = buf[2 * B + j]
-        h3 = buf[3 * B + j]
-        h4 = buf[4 * B + j]
-        h5 = buf[5 * B + j]
-        h6 = buf[6 * B + j]
-        h7 = buf[7 * B + j]
-        h8 = buf[8 * B + j]
-        h9 = buf[9 * B + j]
-        h10 = buf[10 * B + j]
-        h11 = buf[11 * B + j]
-        h12 = buf[12 * B + j]
-        h13 = buf[13 * B + j]
-        h14 = buf[14 * B + j]
-        h15 = buf[15 * B + j]
-        h16 = buf[16 * B + j]
-        h17 = buf[17 * B + j]
-        h18 = buf[18 * B + j]
+        jj = np.uint64(j)
+        h0 = buf[u0 + jj]
+        h1 = buf[u1 + jj]
+        h2 = buf[u2 + jj]
+        h3 = buf[u3 + jj]
+        h4 = buf[u4 + jj]
+        h5 = buf[u5 + jj]
+        h6 = buf[u6 + jj]
+        h7 = buf[u7 + jj]
+        h8 = buf[u8 + jj]
+        h9 = buf[u9 + jj]
+        h10 = buf[u10 + jj]
+        h11 = buf[u11 + jj]
+        h12 = buf[u12 + jj]
+        h13 = buf[u13 + jj]
+        h14 = buf[u14 + jj]
+        h15 = buf[u15 + jj]
+        h16 = buf[u16 + jj]
+        h17 = buf[u17 + jj]
+        h18 = buf[u18 + jj]
         drho = h0 + h1 + h2 + h3 + h4 + h5 + h6 + h7 + h8 + h9 + h10 + h11 + h12 + h13 + h14 + h15 + h16 + h17 + h18
         ux = (h1 + h7 + h9 + h11 + h13) - (h2 + h8 + h10 + h12 + h14) + hfx
         uy = (h3 + h7 + h10 + h15 + h17) - (h4 + h8 + h9 + h16 + h18) + hfy
@@ -108,52 +113,52 @@ def _collide_block(buf, m, cst, kp, km):  # pragma: no cover - compiled
         a0 = wp0 * base - sp0 * uf
         a1 = wp1 * base - sp1 * uf
         a2 = wp2 * base - sp2 * uf
-        buf[j] = h0 - op * h0 + a0
+        buf[u0 + jj] = h0 - op * h0 + a0
         cu = ux
         pp = hp * (h1 + h2) - a1 - e1 * cu * cu - kp1 * cu
         mm = hm * (h1 - h2) - m1 * cu - km1
-        buf[1 * B + j] = h2 - pp + mm
-        buf[2 * B + j] = h1 - pp - mm
+        buf[u1 + jj] = h2 - pp + mm
+        buf[u2 + jj] = h1 - pp - mm
         cu = uy
         pp = hp * (h3 + h4) - a1 - e1 * cu * cu - kp3 * cu
         mm = hm * (h3 - h4) - m1 * cu - km3
-        buf[3 * B + j] = h4 - pp + mm
-        buf[4 * B + j] = h3 - pp - mm
+        buf[u3 + jj] = h4 - pp + mm
+        buf[u4 + jj] = h3 - pp - mm
         cu = uz
         pp = hp * (h5 + h6) - a1 - e1 * cu * cu - kp5 * cu
         mm = hm * (h5 - h6) - m1 * cu - km5
-        buf[5 * B + j] = h6 - pp + mm
-        buf[6 * B + j] = h5 - pp - mm
+        buf[u5 + jj] = h6 - pp + mm
+        buf[u6 + jj] = h5 - pp - mm
         cu = ux + uy
         pp = hp * (h7 + h8) - a2 - e2 * cu * cu - kp7 * cu
         mm = hm * (h7 - h8) - m2 * cu - km7
-        buf[7 * B + j] = h8 - pp + mm
-        buf[8 * B + j] = h7 - pp - mm
+        buf[u7 + jj] = h8 - pp + mm
+        buf[u8 + jj] = h7 - pp - mm
         cu = ux - uy
         pp = hp * (h9 + h10) - a2 - e2 * cu * cu - kp9 * cu
         mm = hm * (h9 - h10) - m2 * cu - km9
-        buf[9 * B + j] = h10 - pp + mm
-        buf[10 * B + j] = h9 - pp - mm
+        buf[u9 + jj] = h10 - pp + mm
+        buf[u10 + jj] = h9 - pp - mm
         cu = ux + uz
         pp = hp * (h11 + h12) - a2 - e2 * cu * cu - kp11 * cu
         mm = hm * (h11 - h12) - m2 * cu - km11
-        buf[11 * B + j] = h12 - pp + mm
-        buf[12 * B + j] = h11 - pp - mm
+        buf[u11 + jj] = h12 - pp + mm
+        buf[u12 + jj] = h11 - pp - mm
         cu = ux - uz
         pp = hp * (h13 + h14) - a2 - e2 * cu * cu - kp13 * cu
         mm = hm * (h13 - h14) - m2 * cu - km13
-        buf[13 * B + j] = h14 - pp + mm
-        buf[14 * B + j] = h13 - pp - mm
+        buf[u13 + jj] = h14 - pp + mm
+        buf[u14 + jj] = h13 - pp - mm
         cu = uy + uz
         pp = hp * (h15 + h16) - a2 - e2 * cu * cu - kp15 * cu
         mm = hm * (h15 - h16) - m2 * cu - km15
-        buf[15 * B + j] = h16 - pp + mm
-        buf[16 * B + j] = h15 - pp - mm
+        buf[u15 + jj] = h16 - pp + mm
+        buf[u16 + jj] = h15 - pp - mm
         cu = uy - uz
         pp = hp * (h17 + h18) - a2 - e2 * cu * cu - kp17 * cu
         mm = hm * (h17 - h18) - m2 * cu - km17
-        buf[17 * B + j] = h18 - pp + mm
-        buf[18 * B + j] = h17 - pp - mm
+        buf[u17 + jj] = h18 - pp + mm
+        buf[u18 + jj] = h17 - pp - mm
 
 
 @njit(cache=True, parallel=True, fastmath=_FM)
@@ -165,37 +170,42 @@ def step_even(ff, n, cst, kp, km):  # pragma: no cover - compiled
         m = min(B, n - i0)
         buf = np.empty(19 * B, dtype=ff.dtype)
         for q in range(19):
-            s = q * n + i0
+            s = np.uint64(q * n + i0)
+            o = np.uint64(q * B)
             for j in range(m):
-                buf[q * B + j] = ff[s + j]
+                buf[o + np.uint64(j)] = ff[s + np.uint64(j)]
         _collide_block(buf, m, cst, kp, km)
         for q in range(19):
-            s = q * n + i0
+            s = np.uint64(q * n + i0)
+            o = np.uint64(q * B)
             for j in range(m):
-                ff[s + j] = buf[q * B + j]
+                ff[s + np.uint64(j)] = buf[o + np.uint64(j)]
 
 
 @njit(cache=True, parallel=True, fastmath=_FM)
 def step_odd(ff, aa, n, cst, kp, km):  # pragma: no cover - compiled
-    """AA odd step: gather through ``aa``, collide, scatter back to the same addresses."""
+    """AA odd step: gather through ``aa`` (unsigned addresses), collide, scatter to the same ones."""
     nblk = (n + B - 1) // B
     for b in prange(nblk):
         i0 = b * B
         m = min(B, n - i0)
         buf = np.empty(19 * B, dtype=ff.dtype)
+        u0 = np.uint64(i0)
         for j in range(m):
-            buf[j] = ff[i0 + j]
+            buf[np.uint64(j)] = ff[u0 + np.uint64(j)]
         for q in range(1, 19):
             row = aa[q - 1]
+            o = np.uint64(q * B)
             for j in range(m):
-                buf[q * B + j] = ff[row[i0 + j]]
+                buf[o + np.uint64(j)] = ff[row[u0 + np.uint64(j)]]
         _collide_block(buf, m, cst, kp, km)
         for j in range(m):
-            ff[i0 + j] = buf[j]
+            ff[u0 + np.uint64(j)] = buf[np.uint64(j)]
         for q in range(1, 19):
             row = aa[q - 1]
+            o = np.uint64(q * B)
             for j in range(m):
-                ff[row[i0 + j]] = buf[q * B + j]
+                ff[row[u0 + np.uint64(j)]] = buf[o + np.uint64(j)]
 
 
 @njit(cache=True, parallel=True)

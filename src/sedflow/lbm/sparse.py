@@ -92,7 +92,8 @@ def _table(domain: np.ndarray, nodes: np.ndarray, aa: bool) -> np.ndarray:
     index_map = np.full(domain.size, -1, dtype=itype)
     index_map[nodes] = np.arange(n, dtype=itype)
     q0 = 1 if aa else 0
-    out = np.empty((Q - q0, n), dtype=itype)
+    # the AA table is unsigned so that Numba indexes it without negative-index wraparound code
+    out = np.empty((Q - q0, n), dtype=np.dtype(itype).str.replace("i", "u") if aa else itype)
     nx, ny, nz = domain.shape
     _build_table(index_map, nodes, nx, ny, nz, C, OPP, q0, aa, out)
     return out
@@ -115,6 +116,7 @@ def aa_addresses(domain: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     Same links as :func:`pull_table` with the slot of every entry replaced by its opposite, because
     after an AA even step slot ``s`` holds the post-collision population ``opp(s)``: entry
     ``opp(q) * n + j`` for a fluid upstream node, ``q * n + i`` for a bounce-back link.
+    uint32 while ``19 n < 2**31``, else uint64.
     """
     return _table(domain, nodes, aa=True)
 

@@ -1,0 +1,116 @@
+"""Benchmark of the sedflow D3Q19 kernels against the machine's memory bandwidth.
+
+Usage: python scripts/bench_lbm.py [--size 256] [--reps 5] [--steps 10] [--threads 1 2]
+
+Measures, in one run: a STREAM-like triad in Numba (same thread counts), then the MLUPS of the AA
+step pair of the solver on a random overlapping-sphere image (porosity ~0.4), float32 and float64,
+median of ``--reps`` repetitions after a warm-up (JIT excluded).  Bytes per update count the
+compulsory traffic: populations read + written every step, plus the int32 address table on odd steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from sedflow.lbm import _kernels as K
+from sedflow.lbm import sparse
+from sedflow.lbm.solver import bytes_per_node
+
+
+@njit(parallel=True, cache=True)
+def _triad(a, b, c, s):
+    for i in prange(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def stream_triad(nbytes_each: int, reps: int) -> float:
+    """Best triad bandwidth (GB/s, counting 3 arrays: 2 reads + 1 write, no write-allocate)."""
+    n = nbytes_each // 8
+    a, b, c = np.zeros(n), np.ones(n), np.ones(n)
+    _triad(a, b, c, 3.0)
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        _triad(a, b, c, 3.0)
+        times.append(time.perf_counter() - t)
+    return 3 * n * 8 / min(times) / 1e9
+
+
+def porous_image(size: int, porosity: float, radius: float, seed: int) -> np.ndarray:
+    """Random overlapping spheres (grains) in a periodic box with the given target porosity."""
+    rng = np.random.default_rng(seed)
+    n_sph = int(round(-np.log(porosity) * size**3 / (4 / 3 * np.pi * radius**3)))
+    centres = rng.uniform(0, size, size=(n_sph, 3))
+    solid = np.zeros((size, size, size), dtype=bool)
+    r = int(np.ceil(radius))
+    off = np.arange(-r, r + 1)
+    dx, dy, dz = np.meshgrid(off, off, off, indexing="ij")
+    for cx, cy, cz in centres:
+        ix, iy, iz = int(cx), int(cy), int(cz)
+        fx, fy, fz = ix + 0.5 - cx, iy + 0.5 - cy, iz + 0.5 - cz
+        inside = (dx + fx) ** 2 + (dy + fy) ** 2 + (dz + fz) ** 2 <= radius**2
+        solid[(ix + dx[inside]) % size, (iy + dy[inside]) % size, (iz + dz[inside]) % size] = True
+    return (~solid).astype(np.uint8)
+
+
+def bench_lbm(aa, n, dtype, steps, reps):
+    ff = np.zeros(19 * n, dtype=dtype)
+    cst, kp, km = K.make_constants(1.0, 1.0 / 0.875, (0.0, 0.0, 1e-6), dtype)
+    K.step_even(ff, n, cst, kp, km)  # warm-up / JIT
+    K.step_odd(ff, aa, n, cst, kp, km)
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        for _ in range(steps // 2):
+            K.step_even(ff, n, cst, kp, km)
+            K.step_odd(ff, aa, n, cst, kp, km)
+        times.append(time.perf_counter() - t)
+    return steps * n / statistics.median(times) / 1e6
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--size", type=int, default=256)
+    p.add_argument("--reps", type=int, default=5)
+    p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--porosity", type=float, default=0.4)
+    args = p.parse_args(argv)
+
+    print(f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads available")
+    t = time.perf_counter()
+    img = porous_image(args.size, args.porosity, 8.0, seed=1)
+    nodes = sparse.pore_nodes(img)
+    n = len(nodes)
+    aa = sparse.aa_addresses(img, nodes)
+    del nodes
+    print(f"image {args.size}^3, porosity {n / img.size:.3f}, {n} pore nodes "
+          f"(built in {time.perf_counter() - t:.1f} s)")
+    idx = aa.dtype.itemsize
+    for dtype in ("float32", "float64"):
+        item = np.dtype(dtype).itemsize
+        # even step: 19 reads + 19 writes; odd step: same + 18 address reads
+        bpu = 2 * 19 * item + 18 * idx / 2
+        print(f"{dtype}: {bpu:.0f} bytes per update (average of the AA step pair), "
+              f"{bytes_per_node(n, dtype)} bytes per pore node (populations + addresses + index)")
+    for th in args.threads:
+        numba.set_num_threads(th)
+        bw = stream_triad(512 * 2**20, args.reps)
+        print(f"threads={th}: STREAM triad {bw:.1f} GB/s")
+        for dtype in ("float32", "float64"):
+            item = np.dtype(dtype).itemsize
+            bpu = 2 * 19 * item + 18 * idx / 2
+            mlups = bench_lbm(aa, n, dtype, args.steps, args.reps)
+            limit = bw * 1e9 / bpu / 1e6
+            print(f"  {dtype}: {mlups:6.1f} MLUPS (median of {args.reps} x {args.steps} steps), "
+                  f"bandwidth limit {limit:.1f} MLUPS, achieved {100 * mlups / limit:.0f}%")
+
+
+if __name__ == "__main__":
+    main()
