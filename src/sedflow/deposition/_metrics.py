@@ -4,9 +4,9 @@ A sphere clipped only by horizontal planes is a difference of two spherical caps
 Clipped laterally too, the volume is ``int A(z) dz`` with ``A`` the exact area of a disk
 cut by a rectangle (inclusion-exclusion of disk-quadrant areas). With ``z = zc - r cos t``
 the integrand is smooth at the poles; it is split at every angle where the section's
-circle passes an edge or a corner of the rectangle, so each piece is analytic and a
-16-point Gauss-Legendre rule per piece is exact to ~1e-12 relative (tests check it
-against the cap formula and Monte Carlo).
+circle passes an edge or a corner of the rectangle; on each piece a polynomial change of
+variable removes the end-point singularities and a 24-point Gauss-Legendre rule reaches
+~1e-14 relative (the tests check it against the cap formula and Monte Carlo).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-GL_X, GL_W = np.polynomial.legendre.leggauss(16)
+GL_X, GL_W = np.polynomial.legendre.leggauss(24)
 
 
 @njit(cache=True, inline="always")
@@ -107,14 +107,15 @@ def sphere_box_volume(xc, yc, zc, r, lo, hi, glx, glw):
         a, b = bs[k], bs[k + 1]
         if b <= a:
             continue
-        half = 0.5 * (b - a)
-        mid = 0.5 * (a + b)
+        # t = a + (b - a) w(s), w = s^2 (3 - 2 s): the integrand's (t - a)^(3/2) end
+        # singularities (a circle passing an edge) become smooth in s
         s = 0.0
         for q in range(glx.shape[0]):
-            t = mid + half * glx[q]
+            u = 0.5 * (glx[q] + 1.0)
+            t = a + (b - a) * u * u * (3.0 - 2.0 * u)
             st = math.sin(t)
-            s += glw[q] * disk_rect_area(r * st, x0, x1, y0, y1) * r * st
-        vol += half * s
+            s += glw[q] * 3.0 * u * (1.0 - u) * disk_rect_area(r * st, x0, x1, y0, y1) * r * st
+        vol += (b - a) * s
     return vol
 
 

@@ -59,6 +59,108 @@ def _draw_block(grading: Grading, box: Box, seed: int, k: int, r_max: float):
     return r, x, y, u[:, 2].copy()
 
 
+class _Depositor:
+    """Owns the growing packing arrays, the octree and the kernel work buffers."""
+
+    def __init__(self, box: Box, capacity: int, r_max: float, search_step: float):
+        self.box = box
+        self.r_max = r_max
+        self.eps_abs = search_step
+        cap = int(capacity) + 16
+        self.centres = np.zeros((cap, 3))
+        self.radii = np.zeros(cap)
+        self.contacts = np.full((cap, 3), _settle.NO_CONTACT, dtype=np.int32)
+        self.drop_index = np.zeros(cap, dtype=np.int64)
+        self.tree = LooseOctree(box.lx, box.ly, grain_capacity=cap)
+        self.state = np.zeros(3)  # n_settled, top, r_max stored
+        self.counters = np.zeros(_settle.N_COUNTERS, dtype=np.int64)
+        self.stack_node = np.zeros(8 * (MAX_DEPTH + 2), dtype=np.int32)
+        self.stack_box = np.zeros((8 * (MAX_DEPTH + 2), 4))
+        self.n_dropped = 0
+        self._cand(4096)
+
+    def _cand(self, n):
+        self.cand_idx = np.zeros(n, dtype=np.int32)
+        self.cand_sx = np.zeros(n)
+        self.cand_sy = np.zeros(n)
+
+    @property
+    def n(self) -> int:
+        return int(self.state[0])
+
+    def load(self, centres, radii, contacts, drop_index):
+        """Start from already settled grains (checkpoint or a given bed)."""
+        n = len(radii)
+        while self.centres.shape[0] < n + 16:
+            self._grow_outputs()
+        self.centres[:n], self.radii[:n] = centres, radii
+        self.contacts[:n], self.drop_index[:n] = contacts, drop_index
+        self.tree.insert_all(self.centres[:n], self.radii[:n])
+        self.state[:] = (n, float((centres[:, 2] + radii).max()) if n else 0.0,
+                         float(radii.max()) if n else 0.0)
+
+    def _grow_outputs(self):
+        new = 2 * self.centres.shape[0]
+        self.centres = _grow(self.centres, new, 0.0)
+        self.radii = _grow(self.radii, new, 0.0)
+        self.contacts = _grow(self.contacts, new, _settle.NO_CONTACT)
+        self.drop_index = _grow(self.drop_index, new, 0)
+
+    def settle(self, r, x, y, tie, j0, j1, offset, z_stop):
+        """Settle drops ``j0 .. j1-1`` of the arrays; returns the index reached."""
+        while j0 < j1:
+            n_before = self.n
+            j, code = _settle.deposit_batch(
+                j0, j1, r, x, y, tie, self.eps_abs, self.tree.s0, self.box.lx, self.box.ly,
+                self.box.periodic, self.box.boundary == "walls", z_stop, self.state,
+                self.centres, self.radii, self.contacts, self.drop_index, self.tree.child,
+                self.tree.head, self.tree.nxt, self.tree.layer_root, self.tree.n_nodes,
+                self.stack_node, self.stack_box, self.cand_idx, self.cand_sx, self.cand_sy,
+                self.counters)
+            self.drop_index[n_before:self.n] += offset
+            self.n_dropped = offset + j  # exact position in the drop sequence, for checkpoints
+            if code == 1:
+                if self.n >= self.centres.shape[0]:
+                    self._grow_outputs()
+                self.tree.ensure(self.centres.shape[0], self.state[1] + 4 * self.r_max)
+                if self.tree.n_nodes[0] + 64 > self.tree.child.shape[0]:
+                    self.tree.grow_nodes()
+            elif code == 2:
+                self._cand(2 * self.cand_idx.shape[0])
+            if code == 0 and self.state[1] >= z_stop:
+                return j
+            j0 = j
+        return j1
+
+    def packing(self, grading_attrs, seed, stats, config) -> Packing:
+        n = self.n
+        return Packing(centres=self.centres[:n].copy(), radii=self.radii[:n].copy(),
+                       supports=self.contacts[:n].copy(), drop_index=self.drop_index[:n].copy(),
+                       box=self.box, grading=grading_attrs, seed=int(seed), stats=stats,
+                       config=config or {})
+
+    def stats(self, n_dropped, seconds) -> DepositionStats:
+        c = self.counters
+        return DepositionStats(
+            n_dropped=int(n_dropped), n_settled=self.n,
+            n_cycling_discarded=int(c[_settle.C_CYCLING]),
+            n_marginal=int(c[_settle.C_MARGINAL]),
+            n_two_contact_rest=int(c[_settle.C_TWO_REST]),
+            n_on_floor=int(c[_settle.C_FLOOR]),
+            candidates_tested=int(c[_settle.C_TESTED]),
+            nodes_visited=int(c[_settle.C_NODES]),
+            queries=int(c[_settle.C_QUERIES]),
+            motions=int(c[_settle.C_EVENTS]),
+            seconds=float(seconds), tree_bytes=self.tree.nbytes())
+
+
+def _check_box(box: Box, r_max: float) -> None:
+    if min(box.lx, box.ly) < 4.0 * r_max:
+        raise ValueError(
+            f"deposition.box: lateral size {min(box.lx, box.ly):.4g} m is smaller than 4 x the "
+            f"largest radius ({4 * r_max:.4g} m); enlarge the box")
+
+
 def deposit(grading: Grading, box: Box, n_grains: int | None = None,
             fill_height: float | None = None, seed: int = 0, progress: bool = False,
             checkpoint: str | Path | None = None, resume: bool = True,
@@ -100,128 +202,96 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
     if fill_height is not None and not (fill_height > 0):
         raise ValueError(f"deposition.fill_height: {fill_height!r} must be > 0 (metres)")
     r_max = grading.r_max
-    if min(box.lx, box.ly) < 4.0 * r_max:
-        raise ValueError(
-            f"deposition.box: lateral size {min(box.lx, box.ly):.4g} m is smaller than 4 x the "
-            f"largest radius ({4 * r_max:.4g} m); enlarge the box")
-    periodic = box.boundary == "periodic"
-    walls = box.boundary == "walls"
-    eps_abs = search_step if search_step is not None else 2.0 * grading.quantile(0.05)
-    target = n_grains if n_grains is not None else np.iinfo(np.int64).max
+    _check_box(box, r_max)
+    step = search_step if search_step is not None else 2.0 * grading.quantile(0.05)
+    target = int(n_grains) if n_grains is not None else np.iinfo(np.int64).max
     z_stop = fill_height if fill_height is not None else math.inf
-
-    cap = int(min(target, 1 << 16)) + 16
-    centres = np.zeros((cap, 3))
-    radii = np.zeros(cap)
-    contacts = np.full((cap, 3), _settle.NO_CONTACT, dtype=np.int32)
-    drop_index = np.zeros(cap, dtype=np.int64)
-    tree = LooseOctree(box.lx, box.ly, grain_capacity=cap)
-    state = np.zeros(3)  # n_settled, top, r_max stored
-    counters = np.zeros(_settle.N_COUNTERS, dtype=np.int64)
+    dep = _Depositor(box, min(target, 1 << 16), r_max, step)
     n_dropped = 0
     elapsed0 = 0.0
-
     ckpt = Path(checkpoint) if checkpoint is not None else None
     if ckpt is not None and resume and ckpt.exists():
         from ..io.hdf5 import read_checkpoint
 
         ck = read_checkpoint(ckpt)
-        n = ck["n_settled"]
-        cap = max(cap, n + 16)
-        centres = np.zeros((cap, 3))
-        radii = np.zeros(cap)
-        contacts = np.full((cap, 3), _settle.NO_CONTACT, dtype=np.int32)
-        drop_index = np.zeros(cap, dtype=np.int64)
-        centres[:n], radii[:n] = ck["centres"], ck["radii"]
-        contacts[:n], drop_index[:n] = ck["contacts"], ck["drop_index"]
-        counters[:] = ck["counters"]
+        dep.load(ck["centres"], ck["radii"], ck["contacts"], ck["drop_index"])
+        dep.counters[:] = ck["counters"]
         n_dropped = ck["n_dropped"]
         elapsed0 = ck["seconds"]
-        tree = LooseOctree(box.lx, box.ly, grain_capacity=cap)
-        tree.insert_all(centres[:n], radii[:n])
-        state[:] = (n, float((centres[:n, 2] + radii[:n]).max()) if n else 0.0,
-                    float(radii[:n].max()) if n else 0.0)
-
-    stack_node = np.zeros(8 * (MAX_DEPTH + 2), dtype=np.int32)
-    stack_box = np.zeros((8 * (MAX_DEPTH + 2), 4))
-    cand_cap = 4096
-    cand_idx = np.zeros(cand_cap, dtype=np.int32)
-    cand_sx = np.zeros(cand_cap)
-    cand_sy = np.zeros(cand_cap)
 
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=n_grains, initial=int(state[0]), unit="grain", desc="deposition",
+        bar = tqdm(total=n_grains, initial=dep.n, unit="grain", desc="deposition",
                    dynamic_ncols=True)
     t0 = time.perf_counter()
     block_k = -1
     try:
-        while int(state[0]) < target and state[1] < z_stop:
+        while dep.n < target and dep.state[1] < z_stop:
             k = n_dropped // BLOCK
             if k != block_k:
                 dr, dx, dy, dt = _draw_block(grading, box, seed, k, r_max)
                 block_k = k
             j0 = n_dropped - k * BLOCK
-            j1 = min(BLOCK, j0 + BATCH, j0 + (target - int(state[0])))
-            n_before = int(state[0])
-            j, code = _settle.deposit_batch(
-                j0, j1, dr, dx, dy, dt, eps_abs, tree.s0, box.lx, box.ly, periodic, walls,
-                z_stop, state, centres, radii, contacts, drop_index, tree.child, tree.head,
-                tree.nxt, tree.layer_root, tree.n_nodes, stack_node, stack_box, cand_idx, cand_sx,
-                cand_sy, counters)
-            # drop_index is local to the block: make it global
-            n_after = int(state[0])
-            drop_index[n_before:n_after] += k * BLOCK
+            j1 = min(BLOCK, j0 + BATCH, j0 + (target - dep.n))
+            n_before = dep.n
+            j = dep.settle(dr, dx, dy, dt, j0, j1, k * BLOCK, z_stop)
             n_dropped = k * BLOCK + j
             if bar is not None:
-                bar.update(n_after - n_before)
-            if code == 1:
-                if n_after >= centres.shape[0]:
-                    new = 2 * centres.shape[0]
-                    centres = _grow(centres, new, 0.0)
-                    radii = _grow(radii, new, 0.0)
-                    contacts = _grow(contacts, new, _settle.NO_CONTACT)
-                    drop_index = _grow(drop_index, new, 0)
-                tree.ensure(centres.shape[0], state[1] + 4 * r_max)
-                if tree.n_nodes[0] + 64 > tree.child.shape[0]:
-                    tree.grow_nodes()
-            elif code == 2:
-                cand_cap *= 2
-                cand_idx = np.zeros(cand_cap, dtype=np.int32)
-                cand_sx = np.zeros(cand_cap)
-                cand_sy = np.zeros(cand_cap)
+                bar.update(dep.n - n_before)
     except KeyboardInterrupt:
         if ckpt is not None:
             from ..io.hdf5 import write_checkpoint
 
-            n = int(state[0])
-            write_checkpoint(ckpt, centres[:n], radii[:n], contacts[:n], drop_index[:n],
-                             counters, n_dropped, elapsed0 + time.perf_counter() - t0)
+            n = dep.n
+            write_checkpoint(ckpt, dep.centres[:n], dep.radii[:n], dep.contacts[:n],
+                             dep.drop_index[:n], dep.counters, max(n_dropped, dep.n_dropped),
+                             elapsed0 + time.perf_counter() - t0)
         raise
     finally:
         if bar is not None:
             bar.close()
-    seconds = elapsed0 + time.perf_counter() - t0
-    n = int(state[0])
-    stats = DepositionStats(
-        n_dropped=n_dropped, n_settled=n,
-        n_cycling_discarded=int(counters[_settle.C_CYCLING]),
-        n_marginal=int(counters[_settle.C_MARGINAL]),
-        n_two_contact_rest=int(counters[_settle.C_TWO_REST]),
-        n_on_floor=int(counters[_settle.C_FLOOR]),
-        candidates_tested=int(counters[_settle.C_TESTED]),
-        nodes_visited=int(counters[_settle.C_NODES]),
-        queries=int(counters[_settle.C_QUERIES]),
-        motions=int(counters[_settle.C_EVENTS]),
-        seconds=seconds, tree_bytes=tree.nbytes())
+    stats = dep.stats(n_dropped, elapsed0 + time.perf_counter() - t0)
     if ckpt is not None and ckpt.exists():
         ckpt.unlink()
-    return Packing(centres=centres[:n].copy(), radii=radii[:n].copy(),
-                   supports=contacts[:n].copy(), drop_index=drop_index[:n].copy(), box=box,
-                   grading=grading.to_attrs(), seed=int(seed), stats=stats.to_attrs(),
-                   config=config or {})
+    return dep.packing(grading.to_attrs(), seed, stats.to_attrs(), config)
+
+
+def settle_sequence(radii, x, y, box: Box, tie=None, bed: Packing | None = None,
+                    search_step: float | None = None) -> Packing:
+    """Drop the given grains, in order, at the given entry points (no randomness).
+
+    For analytic cases and for users who draw their own sequence.
+
+    Parameters
+    ----------
+    radii, x, y : array_like
+        Radii [m] and entry points [m] of the drops (inside the box).
+    box : Box
+    tie : array_like, optional
+        Numbers in [0, 1) breaking exact symmetries (e.g. a drop exactly on top of a grain);
+        default 0.25 for every drop.
+    bed : Packing, optional
+        Grains already settled (kept fixed, as in the paper; their supports are kept).
+    """
+    r = np.ascontiguousarray(radii, dtype=np.float64)
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    y = np.ascontiguousarray(y, dtype=np.float64)
+    t = np.full(r.shape, 0.25) if tie is None else np.ascontiguousarray(tie, dtype=np.float64)
+    if not (r.shape == x.shape == y.shape == t.shape) or r.ndim != 1:
+        raise ValueError("settle_sequence: radii, x, y (and tie) must be 1-D of equal length")
+    r_max = float(max(r.max(), bed.radii.max() if bed is not None and bed.n_grains else 0.0))
+    _check_box(box, r_max)
+    step = search_step if search_step is not None else 2.0 * float(np.quantile(r, 0.05))
+    n0 = bed.n_grains if bed is not None else 0
+    dep = _Depositor(box, n0 + r.size, r_max, step)
+    if bed is not None and n0:
+        dep.load(bed.centres, bed.radii, bed.supports, bed.drop_index)
+    t0 = time.perf_counter()
+    dep.settle(r, x, y, t, 0, r.size, 0, math.inf)
+    stats = dep.stats(r.size, time.perf_counter() - t0)
+    return dep.packing({"kind": "sequence"}, 0, stats.to_attrs(), {})
 
 
 def _grow(a: np.ndarray, n: int, fill) -> np.ndarray:

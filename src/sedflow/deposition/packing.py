@@ -148,8 +148,9 @@ class Packing:
         """Exact porosity of ``region`` (default :meth:`interior`)."""
         region = region or self.interior()
         solid = _metrics.solid_volume(self.centres, self.radii, np.asarray(region.lo, float),
-                                      np.asarray(region.hi, float), self.box.lx, self.box.ly,
-                                      self.box.periodic, _metrics.GL_X, _metrics.GL_W)
+                                      np.asarray(region.hi, float), float(self.box.lx),
+                                      float(self.box.ly), self.box.periodic, _metrics.GL_X,
+                                      _metrics.GL_W)
         return 1.0 - solid / region.volume
 
     def specific_surface(self, region: Region | None = None, porosity: float | None = None):

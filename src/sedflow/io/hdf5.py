@@ -1,0 +1,140 @@
+"""HDF5 storage of sedflow artifacts, with provenance, written atomically.
+
+Every file carries, as attributes of its artifact group: ``format`` (schema name and
+version), ``config`` (resolved configuration, JSON), ``seed``, and the provenance record of
+:func:`sedflow._provenance.provenance` (code and package versions, time, host).
+
+Packing schema (``format = "sedflow.packing/1"``), group ``/packing``
+----------------------------------------------------------------------
+=================  =============  ==========================================================
+dataset            dtype, shape   meaning
+=================  =============  ==========================================================
+``centres``        f8 (N, 3)      grain centres [m], deposition order, x, y in [0, L)
+``radii``          f8 (N,)        radii [m]
+``supports``       i4 (N, 3)      contacts each grain settled on: earlier grain index, -1
+                                  floor, -2/-3 walls x=0/x=lx, -4/-5 walls y=0/y=ly,
+                                  -100 none
+``drop_index``     i8 (N,)        index of the drop in the seeded sequence
+``contacts``       i4 (K, 2)      contact list ``(grain, other)`` with ``other`` as in
+                                  ``supports`` (grain-grain pairs have grain > other)
+=================  =============  ==========================================================
+
+Group attributes: ``box_lx``, ``box_ly`` [m], ``boundary`` (periodic | walls), ``seed``,
+``grading`` (JSON), ``stats`` (JSON), ``config`` (JSON), provenance. Read with plain h5py::
+
+    with h5py.File("packing.h5") as f:
+        centres = f["packing/centres"][:]
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .._provenance import provenance
+
+PACKING_FORMAT = "sedflow.packing/1"
+CHECKPOINT_FORMAT = "sedflow.deposition-checkpoint/1"
+
+
+@contextlib.contextmanager
+def atomic_h5(path: str | Path):
+    """Open ``path`` for writing through a temporary file renamed into place on success.
+
+    A crash or interruption leaves any previous file intact and no partial file behind.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with h5py.File(tmp, "w") as f:
+            yield f
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_provenance(group: h5py.Group, fmt: str, config: dict | None, seed: int | None):
+    """Attach format, resolved config (JSON), seed and provenance attributes to ``group``."""
+    group.attrs["format"] = fmt
+    group.attrs["config"] = json.dumps(config or {}, sort_keys=True, default=str)
+    if seed is not None:
+        group.attrs["seed"] = int(seed)
+    for key, val in provenance().items():
+        group.attrs[key] = val
+
+
+def contact_list(supports: np.ndarray) -> np.ndarray:
+    """``(grain, other)`` rows from the per-grain supports (see module docstring)."""
+    i = np.repeat(np.arange(supports.shape[0], dtype=np.int32), supports.shape[1])
+    j = supports.ravel().astype(np.int32)
+    keep = j > -100
+    return np.stack([i[keep], j[keep]], axis=1)
+
+
+def save_packing(packing, path: str | Path) -> Path:
+    """Write a :class:`~sedflow.deposition.Packing` to ``path`` (atomic)."""
+    path = Path(path)
+    with atomic_h5(path) as f:
+        g = f.create_group("packing")
+        write_provenance(g, PACKING_FORMAT, packing.config, packing.seed)
+        g.attrs["box_lx"] = packing.box.lx
+        g.attrs["box_ly"] = packing.box.ly
+        g.attrs["boundary"] = packing.box.boundary
+        g.attrs["grading"] = json.dumps(packing.grading, default=float)
+        g.attrs["stats"] = json.dumps(packing.stats, default=float)
+        opts = {"compression": "gzip", "shuffle": True} if packing.n_grains > 1000 else {}
+        g.create_dataset("centres", data=packing.centres, **opts)
+        g.create_dataset("radii", data=packing.radii, **opts)
+        g.create_dataset("supports", data=packing.supports.astype(np.int32), **opts)
+        g.create_dataset("drop_index", data=packing.drop_index, **opts)
+        g.create_dataset("contacts", data=contact_list(packing.supports), **opts)
+    return path
+
+
+def load_packing(path: str | Path):
+    """Read a packing written by :func:`save_packing`."""
+    from ..deposition.packing import Box, Packing
+
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        if "packing" not in f or f["packing"].attrs.get("format") != PACKING_FORMAT:
+            raise ValueError(f"{path}: not a sedflow packing file (format {PACKING_FORMAT})")
+        g = f["packing"]
+        a = g.attrs
+        return Packing(
+            centres=g["centres"][:], radii=g["radii"][:], supports=g["supports"][:],
+            drop_index=g["drop_index"][:],
+            box=Box(float(a["box_lx"]), float(a["box_ly"]), str(a["boundary"])),
+            grading=json.loads(a["grading"]), seed=int(a["seed"]),
+            stats=json.loads(a["stats"]), config=json.loads(a["config"]))
+
+
+def write_checkpoint(path, centres, radii, contacts, drop_index, counters, n_dropped, seconds):
+    """Deposition checkpoint (grains settled so far and the position in the drop sequence)."""
+    with atomic_h5(path) as f:
+        f.attrs["format"] = CHECKPOINT_FORMAT
+        f.attrs["n_settled"] = len(radii)
+        f.attrs["n_dropped"] = int(n_dropped)
+        f.attrs["seconds"] = float(seconds)
+        for name, arr in (("centres", centres), ("radii", radii), ("contacts", contacts),
+                          ("drop_index", drop_index), ("counters", counters)):
+            f.create_dataset(name, data=arr)
+
+
+def read_checkpoint(path) -> dict:
+    """Read a deposition checkpoint written by :func:`write_checkpoint`."""
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"{path}: not a sedflow deposition checkpoint")
+        out = {k: f[k][:] for k in ("centres", "radii", "contacts", "drop_index", "counters")}
+        out["n_settled"] = int(f.attrs["n_settled"])
+        out["n_dropped"] = int(f.attrs["n_dropped"])
+        out["seconds"] = float(f.attrs["seconds"])
+    return out
