@@ -5,7 +5,8 @@ Usage: python scripts/bench_lbm.py [--size 256] [--reps 5] [--steps 10] [--threa
 Measures, in one run: a STREAM-like triad in Numba (same thread counts), then the MLUPS of the AA
 step pair of the solver on a random overlapping-sphere image (porosity ~0.4), float32 and float64,
 median of ``--reps`` repetitions after a warm-up (JIT excluded).  Bytes per update count the
-compulsory traffic: populations read + written every step, plus the int32 address table on odd steps.
+compulsory traffic: populations read + written every step, plus the 32-bit address table on
+odd steps.
 """
 
 from __future__ import annotations
@@ -90,15 +91,19 @@ def main(argv=None):
     n = len(nodes)
     aa = sparse.aa_addresses(img, nodes)
     del nodes
-    print(f"image {args.size}^3, porosity {n / img.size:.3f}, {n} pore nodes "
-          f"(built in {time.perf_counter() - t:.1f} s)")
+    print(
+        f"image {args.size}^3, porosity {n / img.size:.3f}, {n} pore nodes "
+        f"(built in {time.perf_counter() - t:.1f} s)"
+    )
     idx = aa.dtype.itemsize
     for dtype in ("float32", "float64"):
         item = np.dtype(dtype).itemsize
         # even step: 19 reads + 19 writes; odd step: same + 18 address reads
         bpu = 2 * 19 * item + 18 * idx / 2
-        print(f"{dtype}: {bpu:.0f} bytes per update (average of the AA step pair), "
-              f"{bytes_per_node(n, dtype)} bytes per pore node (populations + addresses + index)")
+        print(
+            f"{dtype}: {bpu:.0f} bytes per update (average of the AA step pair), "
+            f"{bytes_per_node(n, dtype)} bytes per pore node (populations + addresses + index)"
+        )
     for th in args.threads:
         numba.set_num_threads(th)
         bw = stream_triad(512 * 2**20, args.reps)
@@ -108,8 +113,10 @@ def main(argv=None):
             bpu = 2 * 19 * item + 18 * idx / 2
             mlups = bench_lbm(aa, n, dtype, args.steps, args.reps)
             limit = bw * 1e9 / bpu / 1e6
-            print(f"  {dtype}: {mlups:6.1f} MLUPS (median of {args.reps} x {args.steps} steps), "
-                  f"bandwidth limit {limit:.1f} MLUPS, achieved {100 * mlups / limit:.0f}%")
+            print(
+                f"  {dtype}: {mlups:6.1f} MLUPS (median of {args.reps} x {args.steps} steps), "
+                f"bandwidth limit {limit:.1f} MLUPS, achieved {100 * mlups / limit:.0f}%"
+            )
 
 
 if __name__ == "__main__":

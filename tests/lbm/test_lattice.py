@@ -1,6 +1,6 @@
 import numpy as np
 
-from sedflow.lbm.lattice import C, CS2, OPP, Q, W
+from sedflow.lbm.lattice import CS2, OPP, C, Q, W
 
 
 def test_weights_sum_to_one():
@@ -18,7 +18,8 @@ def test_moments():
     m4 = np.einsum("q,qi,qj,qk,ql->ijkl", W, C, C, C, C)
     d = np.eye(3)
     iso = CS2**2 * (
-        np.einsum("ij,kl->ijkl", d, d) + np.einsum("ik,jl->ijkl", d, d)
+        np.einsum("ij,kl->ijkl", d, d)
+        + np.einsum("ik,jl->ijkl", d, d)
         + np.einsum("il,jk->ijkl", d, d)
     )
     assert np.allclose(m4, iso, atol=1e-15)
@@ -31,7 +32,10 @@ def test_opposite_table_and_kernel_order():
     assert np.array_equal(C[0], [0, 0, 0])
     for p in range(1, 10):
         assert OPP[2 * p - 1] == 2 * p
-    assert np.array_equal(C[1:7], [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1],
-                                   [0, 0, -1]])
-    assert np.array_equal(C[[7, 9, 11, 13, 15, 17]],
-                          [[1, 1, 0], [1, -1, 0], [1, 0, 1], [1, 0, -1], [0, 1, 1], [0, 1, -1]])
+    assert np.array_equal(
+        C[1:7], [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+    )
+    assert np.array_equal(
+        C[[7, 9, 11, 13, 15, 17]],
+        [[1, 1, 0], [1, -1, 0], [1, 0, 1], [1, 0, -1], [0, 1, 1], [0, 1, -1]],
+    )

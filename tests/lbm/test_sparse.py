@@ -1,7 +1,7 @@
 import numpy as np
 
 from sedflow.lbm import sparse
-from sedflow.lbm.lattice import C, OPP, Q
+from sedflow.lbm.lattice import OPP, C, Q
 
 
 def _image(seed=3, shape=(5, 4, 6)):

@@ -3,8 +3,8 @@
 Storage
 -------
 Populations are stored as deviations ``h_q = f_q - w_q`` in one flat array ``ff`` of length ``19 n``
-(structure of arrays: population ``q`` of pore node ``i`` is ``ff[q * n + i]``), updated in place with
-the AA pattern (Bailey et al. 2009):
+(structure of arrays: population ``q`` of pore node ``i`` is ``ff[q * n + i]``), updated in place
+with the AA pattern (Bailey et al. 2009):
 
 * even step: every node reads its 19 populations from its own slots, collides, and writes the
   post-collision population ``opp(q)`` into slot ``q`` (no neighbour access);
@@ -22,8 +22,9 @@ Collision: two-relaxation-time with rates ``omega_plus`` (viscosity) and ``omega
 parts for TRT; velocity ``u = sum_q c_q f_q + F / 2`` (incompressible equilibrium, rho0 = 1).
 
 The collision loop is unrolled for the lattice order of :mod:`sedflow.lbm.lattice` and works on a
-block of ``B`` nodes copied to a thread-local buffer, so that LLVM sees constant strides and vectorises
-the loop over nodes.  Arithmetic runs in the storage precision (float32 or float64).
+block of ``B`` nodes copied to a thread-local buffer, so that LLVM sees constant strides and
+vectorises the loop over nodes (unsigned indices avoid Numba's negative-index wraparound
+code).  Arithmetic runs in the storage precision (float32 or float64).
 """
 
 from __future__ import annotations
@@ -56,10 +57,26 @@ def make_constants(omega_plus: float, omega_minus: float, force, dtype) -> tuple
     gp, gm = 1.0 - 0.5 * op, 1.0 - 0.5 * om
     cst = np.array(
         [
-            0.5 * op, 0.5 * om, op,
-            0.5 * f[0], 0.5 * f[1], 0.5 * f[2], f[0], f[1], f[2],
-            op * 4.5 * w1, op * 4.5 * w2, om * 3.0 * w1, om * 3.0 * w2,
-            op * w0, op * w1, op * w2, gp * 3.0 * w0, gp * 3.0 * w1, gp * 3.0 * w2, 1.5,
+            0.5 * op,
+            0.5 * om,
+            op,
+            0.5 * f[0],
+            0.5 * f[1],
+            0.5 * f[2],
+            f[0],
+            f[1],
+            f[2],
+            op * 4.5 * w1,
+            op * 4.5 * w2,
+            om * 3.0 * w1,
+            om * 3.0 * w2,
+            op * w0,
+            op * w1,
+            op * w2,
+            gp * 3.0 * w0,
+            gp * 3.0 * w1,
+            gp * 3.0 * w2,
+            1.5,
         ],
         dtype=dtype,
     )
@@ -75,12 +92,58 @@ def _collide_block(buf, m, cst, kp, km):  # pragma: no cover - compiled
     hp, hm, op = cst[0], cst[1], cst[2]
     hfx, hfy, hfz, fx, fy, fz = cst[3], cst[4], cst[5], cst[6], cst[7], cst[8]
     e1, e2, m1, m2 = cst[9], cst[10], cst[11], cst[12]
-    wp0, wp1, wp2, sp0, sp1, sp2, c15 = cst[13], cst[14], cst[15], cst[16], cst[17], cst[18], cst[19]
-    kp1, kp3, kp5, kp7, kp9, kp11, kp13, kp15, kp17 = kp[1], kp[3], kp[5], kp[7], kp[9], kp[11], kp[13], kp[15], kp[17]
-    km1, km3, km5, km7, km9, km11, km13, km15, km17 = km[1], km[3], km[5], km[7], km[9], km[11], km[13], km[15], km[17]
-    u0, u1, u2, u3, u4 = np.uint64(0 * B), np.uint64(1 * B), np.uint64(2 * B), np.uint64(3 * B), np.uint64(4 * B)
-    u5, u6, u7, u8, u9 = np.uint64(5 * B), np.uint64(6 * B), np.uint64(7 * B), np.uint64(8 * B), np.uint64(9 * B)
-    u10, u11, u12, u13, u14 = np.uint64(10 * B), np.uint64(11 * B), np.uint64(12 * B), np.uint64(13 * B), np.uint64(14 * B)
+    wp0, wp1, wp2, sp0, sp1, sp2, c15 = (
+        cst[13],
+        cst[14],
+        cst[15],
+        cst[16],
+        cst[17],
+        cst[18],
+        cst[19],
+    )
+    kp1, kp3, kp5, kp7, kp9, kp11, kp13, kp15, kp17 = (
+        kp[1],
+        kp[3],
+        kp[5],
+        kp[7],
+        kp[9],
+        kp[11],
+        kp[13],
+        kp[15],
+        kp[17],
+    )
+    km1, km3, km5, km7, km9, km11, km13, km15, km17 = (
+        km[1],
+        km[3],
+        km[5],
+        km[7],
+        km[9],
+        km[11],
+        km[13],
+        km[15],
+        km[17],
+    )
+    u0, u1, u2, u3, u4 = (
+        np.uint64(0 * B),
+        np.uint64(1 * B),
+        np.uint64(2 * B),
+        np.uint64(3 * B),
+        np.uint64(4 * B),
+    )
+    u5, u6, u7, u8, u9 = (
+        np.uint64(5 * B),
+        np.uint64(6 * B),
+        np.uint64(7 * B),
+        np.uint64(8 * B),
+        np.uint64(9 * B),
+    )
+    u10, u11, u12, u13, u14 = (
+        np.uint64(10 * B),
+        np.uint64(11 * B),
+        np.uint64(12 * B),
+        np.uint64(13 * B),
+        np.uint64(14 * B),
+    )
     u15, u16, u17, u18 = np.uint64(15 * B), np.uint64(16 * B), np.uint64(17 * B), np.uint64(18 * B)
     for j in range(m):
         jj = np.uint64(j)
@@ -103,7 +166,27 @@ def _collide_block(buf, m, cst, kp, km):  # pragma: no cover - compiled
         h16 = buf[u16 + jj]
         h17 = buf[u17 + jj]
         h18 = buf[u18 + jj]
-        drho = h0 + h1 + h2 + h3 + h4 + h5 + h6 + h7 + h8 + h9 + h10 + h11 + h12 + h13 + h14 + h15 + h16 + h17 + h18
+        drho = (
+            h0
+            + h1
+            + h2
+            + h3
+            + h4
+            + h5
+            + h6
+            + h7
+            + h8
+            + h9
+            + h10
+            + h11
+            + h12
+            + h13
+            + h14
+            + h15
+            + h16
+            + h17
+            + h18
+        )
         ux = (h1 + h7 + h9 + h11 + h13) - (h2 + h8 + h10 + h12 + h14) + hfx
         uy = (h3 + h7 + h10 + h15 + h17) - (h4 + h8 + h9 + h16 + h18) + hfy
         uz = (h5 + h11 + h14 + h15 + h18) - (h6 + h12 + h13 + h16 + h17) + hfz
@@ -184,7 +267,7 @@ def step_even(ff, n, cst, kp, km):  # pragma: no cover - compiled
 
 @njit(cache=True, parallel=True, fastmath=_FM)
 def step_odd(ff, aa, n, cst, kp, km):  # pragma: no cover - compiled
-    """AA odd step: gather through ``aa`` (unsigned addresses), collide, scatter to the same ones."""
+    """AA odd step: gather through the unsigned ``aa`` addresses, collide, scatter back."""
     nblk = (n + B - 1) // B
     for b in prange(nblk):
         i0 = b * B
@@ -248,9 +331,14 @@ def velocity_stats(ff, n, hfx, hfy, hfz):  # pragma: no cover - compiled
 @njit(cache=True, inline="always")
 def _node_velocity(ff, n, i):  # pragma: no cover - compiled
     """First moment sum_q c_q h_q of node ``i`` in float64 (natural layout)."""
-    h1, h2, h3, h4, h5, h6 = ff[n + i], ff[2 * n + i], ff[3 * n + i], ff[4 * n + i], ff[5 * n + i], ff[
-        6 * n + i
-    ]
+    h1, h2, h3, h4, h5, h6 = (
+        ff[n + i],
+        ff[2 * n + i],
+        ff[3 * n + i],
+        ff[4 * n + i],
+        ff[5 * n + i],
+        ff[6 * n + i],
+    )
     h7, h8, h9, h10 = ff[7 * n + i], ff[8 * n + i], ff[9 * n + i], ff[10 * n + i]
     h11, h12, h13, h14 = ff[11 * n + i], ff[12 * n + i], ff[13 * n + i], ff[14 * n + i]
     h15, h16, h17, h18 = ff[15 * n + i], ff[16 * n + i], ff[17 * n + i], ff[18 * n + i]

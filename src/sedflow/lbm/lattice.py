@@ -1,8 +1,9 @@
 """D3Q19 lattice constants, computed once at import.
 
-Ordering (fixed; the unrolled kernels in :mod:`sedflow.lbm._kernels` rely on it and a test checks it):
-``q = 0`` is the rest velocity, then opposite pairs ``(2p - 1, 2p)`` for ``p = 1 .. 9``: the three axis
-directions, then the xy, xz and yz face diagonals.  Velocities are in lattice units (voxels per step).
+Ordering (fixed; the unrolled kernels in :mod:`sedflow.lbm._kernels` rely on it, a test checks it):
+``q = 0`` is the rest velocity, then opposite pairs ``(2p - 1, 2p)`` for ``p = 1 .. 9``: the three
+axis directions, then the xy, xz and yz face diagonals.  Velocities are in lattice units (voxels
+per step).
 """
 
 from __future__ import annotations

@@ -107,7 +107,7 @@ class FlowResult:
         return self.tensor_m2 / DARCY
 
     def to_attrs(self) -> dict:
-        """Flat dict of scalars, strings and small arrays for HDF5 attributes (no velocity field)."""
+        """Flat dict of scalars, strings and small arrays for HDF5 attributes (no velocity)."""
         out = {}
         for name in self.__dataclass_fields__:
             if name == "velocity":
@@ -116,8 +116,13 @@ class FlowResult:
             if isinstance(v, tuple):
                 v = np.asarray(v) if not (v and isinstance(v[0], str)) else ",".join(v)
             out[name] = v
-        out.update(k_lu=self.k_lu, k_m2=self.k_m2, k_darcy=self.k_darcy,
-                   tensor_m2=self.tensor_m2, tensor_darcy=self.tensor_darcy)
+        out.update(
+            k_lu=self.k_lu,
+            k_m2=self.k_m2,
+            k_darcy=self.k_darcy,
+            tensor_m2=self.tensor_m2,
+            tensor_darcy=self.tensor_darcy,
+        )
         return out
 
 
@@ -131,8 +136,10 @@ def _check_choice(name, value, allowed):
 
 
 def _check_positive(name, value, *, above=0.0, integer=False):
-    ok = isinstance(value, (int, np.integer)) if integer else isinstance(
-        value, (int, float, np.integer, np.floating)
+    ok = (
+        isinstance(value, (int, np.integer))
+        if integer
+        else isinstance(value, (int, float, np.integer, np.floating))
     )
     if isinstance(value, bool) or not ok or not math.isfinite(float(value)) or value <= above:
         kind = "an integer" if integer else "a finite number"
@@ -156,7 +163,8 @@ def _normalise_boundary(boundary) -> tuple:
         return tuple(out)
     if isinstance(boundary, (tuple, list)) and len(boundary) == 3:
         return tuple(
-            _check_choice(f"boundary[{a!r}]", k, sparse.BOUNDARIES) for a, k in zip("xyz", boundary)
+            _check_choice(f"boundary[{a!r}]", k, sparse.BOUNDARIES)
+            for a, k in zip("xyz", boundary, strict=True)
         )
     raise ValueError(
         f"boundary={boundary!r} must be None, one of {sparse.BOUNDARIES}, a 3-tuple of them "
@@ -172,7 +180,8 @@ def _check_image(alpha) -> np.ndarray:
         raise ValueError(f"alpha must be an integer or boolean image of 0/1, got dtype {a.dtype}")
     if a.size and (a.min() < 0 or a.max() > 1):
         raise ValueError(
-            f"alpha must contain only 0 (grain) and 1 (pore), found values in [{a.min()}, {a.max()}]"
+            f"alpha must contain only 0 (grain) and 1 (pore), found values in "
+            f"[{a.min()}, {a.max()}]"
         )
     return a.astype(np.uint8, copy=False)
 
@@ -313,13 +322,13 @@ def permeability(
         Return the velocity (lattice units, float32, shape (3, nx, ny, nz), or (3, 3, nx, ny, nz)
         for ``"xyz"``, first index the force direction) on the sample grid.
     checkpoint : path or None
-        HDF5 file: on Ctrl-C the populations are saved there (atomically) and the run resumes from it
-        when called again with the same arguments.
+        HDF5 file: on Ctrl-C the populations are saved there (atomically) and the run resumes from
+        it when called again with the same arguments.
 
     Returns
     -------
     FlowResult
-        k in lattice units (``k_lu``, ``tensor_lu``), m^2 and darcy, plus convergence and regime data.
+        k in lattice units (``k_lu``, ``tensor_lu``), m^2 and darcy, convergence and regime data.
 
     Raises
     ------
@@ -364,7 +373,7 @@ def permeability(
 
     # memory: refuse before any large allocation (upper bound: every pore voxel is kept)
     n_upper = int(np.count_nonzero(a)) * factor
-    vox_dom = int(np.prod([s + (b == "walls") for s, b in zip(a.shape, bnd)])) * factor
+    vox_dom = int(np.prod([s + (b == "walls") for s, b in zip(a.shape, bnd, strict=True)])) * factor
     need = memory_estimate(n_upper, vox_dom, dtype, return_velocity)
     avail = mem_available()
     if avail is not None and need > avail:
@@ -376,8 +385,16 @@ def permeability(
         )
 
     common = dict(
-        direction=direction, voxel_size=voxel_size, porosity=porosity, tau=tau,
-        tau_minus=tau_minus, collision=collision, magic=magic, dtype=dtype, nu=nu, boundary=bnd,
+        direction=direction,
+        voxel_size=voxel_size,
+        porosity=porosity,
+        tau=tau,
+        tau_minus=tau_minus,
+        collision=collision,
+        magic=magic,
+        dtype=dtype,
+        nu=nu,
+        boundary=bnd,
     )
 
     # percolation (face connectivity on the sample)
@@ -392,7 +409,9 @@ def permeability(
     not_perc = [("xyz"[ax]) for ax in axes if not perc[ax]]
     reason = (
         f"no face-connected pore path joins the two faces normal to {', '.join(not_perc)}: "
-        "k = 0 there" if not_perc else ""
+        "k = 0 there"
+        if not_perc
+        else ""
     )
     tensor = np.full((3, 3), np.nan)
     for ax in axes:
@@ -401,11 +420,23 @@ def permeability(
     run_axes = [ax for ax in axes if perc[ax]]
     if not run_axes:
         return FlowResult(
-            tensor_lu=tensor, tensor_last_lu=tensor.copy(), connected_porosity=connected,
-            percolates=False, reason=reason, converged=True, steps=(), residual=(),
-            reynolds=0.0, mach=0.0, force=0.0, wall_time_s=time.perf_counter() - t_start,
-            mlups=0.0, n_pore=0, bytes_per_node=float(bytes_per_node(0, dtype)),
-            boundary_note="not run", **common,
+            tensor_lu=tensor,
+            tensor_last_lu=tensor.copy(),
+            connected_porosity=connected,
+            percolates=False,
+            reason=reason,
+            converged=True,
+            steps=(),
+            residual=(),
+            reynolds=0.0,
+            mach=0.0,
+            force=0.0,
+            wall_time_s=time.perf_counter() - t_start,
+            mlups=0.0,
+            n_pore=0,
+            bytes_per_node=float(bytes_per_node(0, dtype)),
+            boundary_note="not run",
+            **common,
         )
 
     domain, note = sparse.prepare_domain(keep.astype(np.uint8), bnd)
@@ -456,8 +487,23 @@ def permeability(
             ff = None
         else:
             U, steps, res, conv, ma, ff, dt = _run_direction(
-                aa, n, n_sample, nu, tau, tau_minus, fvec, dtype, tol, window, max_steps, progress,
-                st, checkpoint, fp, state, "xyz"[ax],
+                aa,
+                n,
+                n_sample,
+                nu,
+                tau,
+                tau_minus,
+                fvec,
+                dtype,
+                tol,
+                window,
+                max_steps,
+                progress,
+                st,
+                checkpoint,
+                fp,
+                state,
+                "xyz"[ax],
             )
             updates += (steps - int(st.get("steps", 0))) * n
             t_steps += dt
@@ -484,32 +530,69 @@ def permeability(
         warnings.warn(
             f"LBM run not converged after {max(steps_all)} steps (residual {max(res_all):.3g} >= "
             f"tol {tol}); the permeability is reported as NaN (last estimate in tensor_last_lu)",
-            RuntimeWarning, stacklevel=2,
+            RuntimeWarning,
+            stacklevel=2,
         )
     if re_max > RE_LIMIT or ma_max > MA_LIMIT:
         warnings.warn(
             f"flow is outside the Stokes regime: Re = {re_max:.3g} (limit {RE_LIMIT}), "
             f"Ma = {ma_max:.3g} (limit {MA_LIMIT}); reduce force",
-            RuntimeWarning, stacklevel=2,
+            RuntimeWarning,
+            stacklevel=2,
         )
     if velocity is not None:
-        velocity = velocity[0] if direction != "xyz" else np.stack(
-            [velocity[run_axes.index(ax)] if perc[ax] else np.zeros_like(velocity[0])
-             for ax in axes]
+        velocity = (
+            velocity[0]
+            if direction != "xyz"
+            else np.stack(
+                [
+                    velocity[run_axes.index(ax)] if perc[ax] else np.zeros_like(velocity[0])
+                    for ax in axes
+                ]
+            )
         )
     return FlowResult(
-        tensor_lu=tensor, tensor_last_lu=last, connected_porosity=connected, percolates=not not_perc,
-        reason=reason, converged=converged, steps=tuple(steps_all), residual=tuple(res_all),
-        reynolds=re_max, mach=ma_max, force=g, wall_time_s=time.perf_counter() - t_start,
-        mlups=updates / t_steps / 1e6 if t_steps > 0 else 0.0, n_pore=n,
-        bytes_per_node=float(bytes_per_node(n, dtype)), boundary_note=note, velocity=velocity,
+        tensor_lu=tensor,
+        tensor_last_lu=last,
+        connected_porosity=connected,
+        percolates=not not_perc,
+        reason=reason,
+        converged=converged,
+        steps=tuple(steps_all),
+        residual=tuple(res_all),
+        reynolds=re_max,
+        mach=ma_max,
+        force=g,
+        wall_time_s=time.perf_counter() - t_start,
+        mlups=updates / t_steps / 1e6 if t_steps > 0 else 0.0,
+        n_pore=n,
+        bytes_per_node=float(bytes_per_node(n, dtype)),
+        boundary_note=note,
+        velocity=velocity,
         **common,
     )
 
 
-def _run_direction(aa, n, n_sample, nu, tau, tau_minus, fvec, dtype, tol, window, max_steps,
-                   progress, st, checkpoint, fp, state, name):
-    """Step one force direction to convergence; returns U, steps, residual, converged, Ma, ff, dt."""
+def _run_direction(
+    aa,
+    n,
+    n_sample,
+    nu,
+    tau,
+    tau_minus,
+    fvec,
+    dtype,
+    tol,
+    window,
+    max_steps,
+    progress,
+    st,
+    checkpoint,
+    fp,
+    state,
+    name,
+):
+    """Step one force direction to convergence: U, steps, residual, converged, Ma, ff, dt."""
     cst, kp, km = K.make_constants(1.0 / tau, 1.0 / tau_minus, fvec, dtype)
     hf = 0.5 * fvec
     if "f" in st:
@@ -561,14 +644,19 @@ def _run_direction(aa, n, n_sample, nu, tau, tau_minus, fvec, dtype, tol, window
             if bar is not None:
                 el = time.perf_counter() - t0
                 bar.update(window)
-                bar.set_postfix(residual=f"{res:.2e}", MLUPS=f"{(steps - start_steps) * n / el / 1e6:.1f}")
+                bar.set_postfix(
+                    residual=f"{res:.2e}", MLUPS=f"{(steps - start_steps) * n / el / 1e6:.1f}"
+                )
     except KeyboardInterrupt:
         if pending_odd:
             K.step_odd(ff, aa, n, cst, kp, km)
         if checkpoint is not None:
             state[name] = dict(
-                f=ff, steps=steps, prev=prev if prev is not None else np.zeros(3),
-                has_prev=prev is not None, done=False,
+                f=ff,
+                steps=steps,
+                prev=prev if prev is not None else np.zeros(3),
+                has_prev=prev is not None,
+                done=False,
             )
             _save_checkpoint(checkpoint, fp, state)
         raise

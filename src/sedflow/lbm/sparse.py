@@ -1,8 +1,9 @@
-"""Pore-node indexing for the sparse D3Q19 solver: domain preparation, neighbour tables, connectivity.
+"""Pore-node indexing for the sparse D3Q19 solver: domain, neighbour tables, connectivity.
 
 Everything here works on a uint8 void indicator ``alpha[ix, iy, iz]`` (1 pore, 0 grain).  The
 persistent arrays scale with the number of pore nodes ``n``; the builders use box-sized temporaries
-(uint8 domain, int32 index map, int32 labels) that are freed before the solver allocates populations.
+(uint8 domain, int32 index map, int32 labels) that are freed before the populations are
+allocated.
 """
 
 from __future__ import annotations
@@ -32,10 +33,10 @@ AXES = "xyz"
 def prepare_domain(alpha: np.ndarray, boundary: tuple[str, str, str]) -> tuple[np.ndarray, str]:
     """Return the simulation domain (uint8, C order) and a sentence describing the treatment.
 
-    ``boundary[a]`` is ``"periodic"`` (the image wraps onto itself along axis ``a``), ``"mirror"`` (the
-    image is concatenated with its mirror image along ``a``, doubling that axis, so the periodic
-    domain has no jump at the wrap) or ``"walls"`` (one grain layer is appended along ``a``, so the
-    sample is closed by solid walls at both ends of that axis).
+    ``boundary[a]`` is ``"periodic"`` (the image wraps onto itself along axis ``a``), ``"mirror"``
+    (the image is concatenated with its mirror image along ``a``, doubling that axis, so the
+    periodic domain has no jump at the wrap) or ``"walls"`` (one grain layer is appended along
+    ``a``, so the sample is closed by solid walls at both ends of that axis).
     """
     dom = np.ascontiguousarray(alpha, dtype=np.uint8)
     notes = []
@@ -44,7 +45,9 @@ def prepare_domain(alpha: np.ndarray, boundary: tuple[str, str, str]) -> tuple[n
             notes.append(f"{AXES[a]}: periodic wrap of the image")
         elif kind == "mirror":
             dom = np.concatenate([dom, np.flip(dom, axis=a)], axis=a)
-            notes.append(f"{AXES[a]}: image mirrored (domain doubled along {AXES[a]}, then periodic)")
+            notes.append(
+                f"{AXES[a]}: image mirrored (domain doubled along {AXES[a]}, then periodic)"
+            )
         elif kind == "walls":
             shape = list(dom.shape)
             shape[a] = 1
@@ -56,7 +59,7 @@ def prepare_domain(alpha: np.ndarray, boundary: tuple[str, str, str]) -> tuple[n
 
 
 def pore_nodes(domain: np.ndarray) -> np.ndarray:
-    """Flat C-order indices of the pore voxels of ``domain`` (int32 if the box allows, else int64)."""
+    """Flat C-order indices of the pore voxels (int32 if the box allows, else int64)."""
     idx = np.flatnonzero(domain.reshape(-1))
     if domain.size < 2**31:
         idx = idx.astype(np.int32)
@@ -103,9 +106,9 @@ def pull_table(domain: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     """Pull table of shape (19, n): flat address ``s * n + j`` of the population that streams into
     population ``q`` of node ``i``.
 
-    For a fluid upstream node ``j`` (at ``x_i - c_q``, periodic wrap on every axis of ``domain``) the
-    entry is ``q * n + j``; for a link into a grain voxel it is ``opp(q) * n + i``, the node's own
-    opposite population (halfway bounce-back).  int32 while ``19 n < 2**31``, else int64.
+    For a fluid upstream node ``j`` (at ``x_i - c_q``, periodic wrap on every axis of ``domain``)
+    the entry is ``q * n + j``; for a link into a grain voxel it is ``opp(q) * n + i``, the node's
+    own opposite population (halfway bounce-back).  int32 while ``19 n < 2**31``, else int64.
     """
     return _table(domain, nodes, aa=False)
 
