@@ -37,7 +37,7 @@ def max_overlap(packing):
 
 def support_reactions(packing, i):
     """Reactions lambda solving sum lambda_k n_k = z for grain i's recorded supports."""
-    c, r, b = packing.centres, packing.radii, packing.box
+    c, b = packing.centres, packing.box
     normals = []
     for s in packing.supports[i]:
         if s >= 0:

@@ -1,0 +1,115 @@
+"""The ``pipeline`` command: run, validate, info."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _print_summary(res) -> None:
+    s = res.summary
+    p = s["packing"]
+    rows = [
+        ("grains", f"{p['n_grains']}"),
+        ("grains in interior region", f"{p['n_grains_region']}"),
+        ("porosity (exact, interior)", f"{p['porosity']:.4f}"),
+        ("specific surface S [1/m]", f"{p['specific_surface_per_m']:.4g}"),
+        ("coordination C (exact / gap " + f"{p['gap_tol']:g})",
+         f"{p['coordination_exact']:.3f} / {p['coordination_gap']:.3f}"),
+        ("max contacts M (exact / gap)", f"{p['max_contacts_exact']} / {p['max_contacts_gap']}"),
+        ("deposition rate [grains/s]", f"{p['grains_per_s']:.4g}"),
+    ]
+    if "voxels" in s:
+        v = s["voxels"]
+        rows.append(("voxels", "x".join(map(str, v["shape"])) + f" @ {v['voxel_size_m']:.3g} m"))
+        rows.append(("porosity (voxels)", f"{v['porosity_voxels']:.4f}"))
+    if "flow" in s:
+        f = s["flow"]
+        for key in ("k_m2", "k_darcy", "converged", "kozeny_carman_m2"):
+            if key in f:
+                rows.append((key, f"{f[key]:.4g}" if isinstance(f[key], float) else str(f[key])))
+    for stage, sec in s.get("timing", {}).items():
+        reused = res.reused.get(stage.removesuffix("_s"), False)
+        rows.append((f"time {stage.removesuffix('_s')} [s]",
+                     f"{sec:.2f}" + (" (cached)" if reused else "")))
+    w = max(len(k) for k, _ in rows)
+    print(f"\n{s['name']}  ->  {res.out_dir}")
+    for k, v in rows:
+        print(f"  {k:<{w}}  {v}")
+
+
+def _cmd_run(args) -> int:
+    from .pipeline.config import load_config
+    from .pipeline.run import run
+
+    cfg = load_config(args.config, args.set or [])
+    res = run(cfg, out_dir=args.out, until=args.until, force=args.force)
+    _print_summary(res)
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from .pipeline.config import load_config
+
+    cfg = load_config(args.config, args.set or [])
+    print(f"{args.config}: valid")
+    if args.show:
+        print(json.dumps(cfg.model_dump(mode="json"), indent=2))
+    return 0
+
+
+def _cmd_info(args) -> int:
+    import h5py
+
+    with h5py.File(args.file, "r") as f:
+        def show(name, obj):
+            kind = "group" if isinstance(obj, h5py.Group) else f"{obj.dtype} {obj.shape}"
+            print(f"/{name}: {kind}")
+            for k, v in obj.attrs.items():
+                text = str(v)
+                print(f"    @{k} = {text[:100]}{'...' if len(text) > 100 else ''}")
+        f.visititems(show)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="pipeline", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run the stages of a YAML configuration")
+    r.add_argument("config", type=Path)
+    r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a configuration value (repeatable)")
+    r.add_argument("--until", choices=("packing", "voxels", "flow"), default="flow")
+    r.add_argument("--out", type=Path, help="run folder (default: output.dir of the config)")
+    r.add_argument("--force", action="store_true", help="recompute even cached stages")
+    r.set_defaults(func=_cmd_run)
+    v = sub.add_parser("validate", help="check a configuration without running it")
+    v.add_argument("config", type=Path)
+    v.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
+    v.add_argument("--show", action="store_true", help="print the resolved configuration")
+    v.set_defaults(func=_cmd_validate)
+    i = sub.add_parser("info", help="list the datasets and provenance of an HDF5 product")
+    i.add_argument("file", type=Path)
+    i.set_defaults(func=_cmd_info)
+    return ap
+
+
+def main(argv=None) -> int:
+    from .pipeline.config import ConfigError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as err:
+        print(f"configuration error:\n{err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\ninterrupted: finished stages and checkpoints are kept; run the same command "
+              "again to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Packaged reference data (Table I of Pilotti 1998)."""

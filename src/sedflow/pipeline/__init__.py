@@ -1,0 +1,1 @@
+"""Thin layer chaining the stages: configuration, caching, studies."""

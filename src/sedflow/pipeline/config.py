@@ -1,0 +1,297 @@
+"""The run configuration: one YAML file, parsed once into frozen, validated objects.
+
+Every key is documented in ``configs/example_annotated.yaml``. Validation happens before any
+work starts; a bad file gets one message per problem naming the file, the key path, the bad
+value, what is allowed and, for misspelt keys or choices, a did-you-mean.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+Positive = Annotated[float, Field(gt=0)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class GradingConfig(_Section):
+    """Grain-size distribution (radii in metres)."""
+
+    kind: Literal["table1", "tabulated", "csv", "fractal", "lognormal", "uniform",
+                  "monodisperse"]
+    basis: Literal["number", "mass"] = "number"
+    mixture: Literal["A", "B", "C", "D", "E", "F"] | None = None
+    radii: list[Positive] | None = None
+    cumulative: list[Annotated[float, Field(ge=0, le=1)]] | None = None
+    path: str | None = None
+    r_min: Positive | None = None
+    r_max: Positive | None = None
+    n: Positive | None = None
+    median: Positive | None = None
+    sigma: Positive | None = None
+    radius: Positive | None = None
+
+    @model_validator(mode="after")
+    def _needs(self):
+        need = {"table1": ["mixture"], "tabulated": ["radii", "cumulative"], "csv": ["path"],
+                "fractal": ["r_min", "r_max", "n"], "lognormal": ["median", "sigma"],
+                "uniform": ["r_min", "r_max"], "monodisperse": ["radius"]}[self.kind]
+        missing = [k for k in need if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"kind '{self.kind}' needs {', '.join(missing)}")
+        return self
+
+    def build(self):
+        """The :class:`~sedflow.grading.Grading` this section describes."""
+        from ..grading import Grading
+
+        k = self.kind
+        if k == "table1":
+            radii, cum = table1_mixture(self.mixture)
+            g = Grading.tabulated(radii, cum, basis="number", kind="tabulated",
+                                  params={"table1_mixture": self.mixture, "radii": radii,
+                                          "cumulative": cum})
+            return g
+        if k == "tabulated":
+            return Grading.tabulated(self.radii, self.cumulative, basis=self.basis)
+        if k == "csv":
+            return Grading.from_csv(self.path, basis=self.basis)
+        if k == "fractal":
+            return Grading.fractal(self.r_min, self.r_max, self.n, basis=self.basis)
+        if k == "lognormal":
+            return Grading.lognormal(self.median, self.sigma, self.r_min, self.r_max,
+                                     basis=self.basis)
+        if k == "uniform":
+            return Grading.uniform(self.r_min, self.r_max, basis=self.basis)
+        return Grading.monodisperse(self.radius)
+
+
+class BoxConfig(_Section):
+    """Lateral box size, in metres or in multiples of the median radius (``unit``)."""
+
+    lx: Positive
+    ly: Positive
+    unit: Literal["m", "median_radius"] = "m"
+
+
+class DepositionConfig(_Section):
+    """Stage 1: sedimentation."""
+
+    box: BoxConfig
+    boundary: Literal["periodic", "walls"] = "periodic"
+    n_grains: Annotated[int, Field(gt=0)] | None = None
+    fill_height: Positive | None = None
+    fill_unit: Literal["m", "median_radius"] = "m"
+    search_step: Positive | None = None
+    progress: bool = True
+
+    @model_validator(mode="after")
+    def _amount(self):
+        if self.n_grains is None and self.fill_height is None:
+            raise ValueError("give n_grains or fill_height (how much to deposit)")
+        return self
+
+
+class StretchConfig(_Section):
+    """Eq. (6): X = n x, Y = m y, Z = p z applied to the whole packing."""
+
+    n: Positive = 1.0
+    m: Positive = 1.0
+    p: Positive = 1.0
+
+
+class InflateConfig(_Section):
+    """Radius inflation (pressure solution, Pilotti 1998 Fig. 10a)."""
+
+    factor: Annotated[float, Field(ge=1.0, le=2.0)]
+
+
+class TrigConfig(_Section):
+    """Trigonometric radial map; each parameter is drawn per grain from [lo, hi]."""
+
+    c: tuple[float, float] = (0.0, 0.1)
+    omega: tuple[float, float] = (1.0, 4.0)
+    a: tuple[float, float] = (1.0, 1.0)
+    keep_mean_volume: bool = True
+
+
+class MappingStep(_Section):
+    """One mapping of the chain: exactly one of its keys."""
+
+    stretch: StretchConfig | None = None
+    trigonometric: TrigConfig | None = None
+    inflate: InflateConfig | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in ("stretch", "trigonometric", "inflate") if getattr(self, k)]
+        if len(given) != 1:
+            raise ValueError("each mapping step has exactly one of stretch, trigonometric, "
+                             f"inflate (got {given or 'none'})")
+        return self
+
+
+class VoxelConfig(_Section):
+    """Stage 2: the void indicator on a voxel grid."""
+
+    voxels_per_radius: Positive | None = 8.0
+    voxel_size: Positive | None = None
+    region: Literal["box", "interior"] = "interior"
+    margin_diameters: Annotated[float, Field(ge=0)] = 5.0
+    max_size: Annotated[int, Field(gt=0)] | None = None
+    supersample: Literal[1, 2, 4] = 1
+
+
+class FlowConfig(_Section):
+    """Stage 3: lattice-Boltzmann permeability."""
+
+    direction: Literal["x", "y", "z", "xyz"] = "z"
+    tau: Annotated[float, Field(gt=0.5)] = 1.0
+    collision: Literal["trt", "bgk"] = "trt"
+    dtype: Literal["float32", "float64"] = "float32"
+    tol: Positive = 1e-6
+    window: Annotated[int, Field(gt=0)] = 100
+    max_steps: Annotated[int, Field(gt=0)] = 100_000
+    progress: bool = True
+
+
+class OutputConfig(_Section):
+    dir: str = "runs/{name}"
+
+
+class RunConfig(_Section):
+    """A whole run: sections in stage order; ``mapping``, ``voxels``, ``flow`` optional."""
+
+    name: str = "run"
+    seed: Annotated[int, Field(ge=0)] = 0
+    grading: GradingConfig
+    deposition: DepositionConfig
+    mapping: list[MappingStep] = []
+    voxels: VoxelConfig | None = None
+    flow: FlowConfig | None = None
+    output: OutputConfig = OutputConfig()
+
+    def section_dict(self, *names) -> dict:
+        d = self.model_dump(mode="json")
+        return {n: d[n] for n in names}
+
+
+class ConfigError(ValueError):
+    """A configuration file failed validation; ``str()`` lists every problem."""
+
+
+def table1_mixture(name: str):
+    """Radii [m] and cumulative number fractions of Table I mixture ``name`` (packaged)."""
+    text = resources.files("sedflow.data").joinpath("table1_mixtures.csv").read_text()
+    rows = [ln.split(",") for ln in text.splitlines() if ln and not ln.startswith("#")]
+    col = rows[0].index(name)
+    return [float(r[0]) for r in rows[1:]], [float(r[col]) for r in rows[1:]]
+
+
+def _model_for(loc) -> type[BaseModel] | None:
+    model: Any = RunConfig
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            return None
+        field = model.model_fields.get(part)
+        if field is None:
+            return None
+        ann = field.annotation
+        model = _unwrap(ann)
+    return model if isinstance(model, type) and issubclass(model, BaseModel) else None
+
+
+def _unwrap(ann):
+    for arg in getattr(ann, "__args__", ()) or ():
+        inner = _unwrap(arg)
+        if isinstance(inner, type) and issubclass(inner, BaseModel):
+            return inner
+    return ann
+
+
+def _format_errors(err: ValidationError, source: str) -> str:
+    lines = []
+    for e in err.errors():
+        loc = [p for p in e["loc"] if not (isinstance(p, str) and "[" in p)]
+        path = ".".join(str(p) for p in loc) or "(top level)"
+        value = e.get("input")
+        kind = e["type"]
+        if kind == "extra_forbidden":
+            parent = _model_for(loc[:-1])
+            allowed = sorted(parent.model_fields) if parent else []
+            hint = difflib.get_close_matches(str(loc[-1]), allowed, n=1)
+            msg = f"unknown key '{loc[-1]}'"
+            if hint:
+                msg += f" (did you mean '{hint[0]}'?)"
+            if allowed:
+                msg += f"; allowed keys: {', '.join(allowed)}"
+        elif kind == "literal_error":
+            allowed = e["ctx"]["expected"]
+            choices = [c.strip().strip("'") for c in allowed.replace(" or ", ",").split(",")]
+            hint = difflib.get_close_matches(str(value), choices, n=1)
+            msg = f"{value!r} is not one of {allowed}"
+            if hint:
+                msg += f" (did you mean '{hint[0]}'?)"
+        elif kind == "missing":
+            msg = "required key is missing"
+        else:
+            msg = f"{value!r}: {e['msg']}" if not isinstance(value, dict) else e["msg"]
+        lines.append(f"{source}: {path}: {msg}")
+    return "\n".join(lines)
+
+
+def _set_path(data: dict, dotted: str, value):
+    keys = dotted.split(".")
+    cur = data
+    for k in keys[:-1]:
+        if not isinstance(cur.get(k), dict):
+            cur[k] = {}
+        cur = cur[k]
+    cur[keys[-1]] = value
+
+
+def parse_config(data: dict, source: str = "<config>",
+                 overrides: list[str] | tuple = ()) -> RunConfig:
+    """Validate a configuration mapping (plus ``section.key=value`` overrides).
+
+    Raises
+    ------
+    ConfigError
+        With one line per problem: source, key path, bad value, what is allowed.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: the file must hold a mapping of sections, got "
+                          f"{type(data).__name__}")
+    data = json.loads(json.dumps(data))
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected section.key=value")
+        key, raw = item.split("=", 1)
+        _set_path(data, key.strip(), yaml.safe_load(raw))
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_format_errors(err, source)) from None
+
+
+def load_config(path: str | Path, overrides: list[str] | tuple = ()) -> RunConfig:
+    """Read and validate a YAML run configuration."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such configuration file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from None
+    return parse_config(data or {}, str(path), overrides)

@@ -1,0 +1,187 @@
+"""Chain the stages for one configuration, with a content-hashed cache of every product.
+
+Each stage's product is stored in the run folder as ``<stage>-<hash>.h5`` where the hash
+covers the stage's own configuration section and everything upstream (and the file format
+version). Re-running after changing only the flow settings reuses the packing and the voxels;
+an interrupted run resumes from the last finished stage (and from the deposition checkpoint
+``packing-<hash>.checkpoint.h5``). All files are written atomically.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+from pathlib import Path
+
+from .config import RunConfig
+
+STAGES = ("packing", "voxels", "flow")
+CACHE_VERSION = "1"
+
+
+def _hash(*parts) -> str:
+    text = json.dumps([CACHE_VERSION, *parts], sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclasses.dataclass
+class RunResult:
+    """What :func:`run` produced: the run folder, the files per stage, the summary."""
+
+    out_dir: Path
+    files: dict
+    reused: dict
+    summary: dict
+    packing: object = None
+    image: object = None
+    flow: object = None
+
+
+def stage_hashes(cfg: RunConfig) -> dict:
+    """Content hash of each stage product (its section, the seed and all upstream)."""
+    dep = cfg.model_dump(mode="json")
+    dep["deposition"].pop("progress", None)
+    h_pack = _hash("packing", dep["grading"], dep["deposition"], cfg.seed)
+    h_vox = _hash("voxels", h_pack, dep["mapping"], dep["voxels"])
+    flow = dict(dep["flow"] or {})
+    flow.pop("progress", None)
+    h_flow = _hash("flow", h_vox, flow)
+    return {"packing": h_pack, "voxels": h_vox, "flow": h_flow}
+
+
+def _deposition_args(cfg: RunConfig, grading):
+    d = cfg.deposition
+    scale = grading.quantile(0.5) if d.box.unit == "median_radius" else 1.0
+    from ..deposition import Box
+
+    box = Box(d.box.lx * scale, d.box.ly * scale, d.boundary)
+    fill = None
+    if d.fill_height is not None:
+        fill = d.fill_height * (grading.quantile(0.5) if d.fill_unit == "median_radius" else 1.0)
+    return box, fill
+
+
+def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
+        force: bool = False, log=print) -> RunResult:
+    """Run the stages of ``cfg`` up to ``until`` (``packing``, ``voxels`` or ``flow``).
+
+    Stages whose section is absent from the configuration are skipped. Products already in
+    ``out_dir`` with the same content hash are reused unless ``force``.
+    """
+    if until not in STAGES:
+        raise ValueError(f"until: '{until}' is not one of {', '.join(STAGES)}")
+    out = Path(out_dir) if out_dir is not None else Path(cfg.output.dir.format(name=cfg.name))
+    out.mkdir(parents=True, exist_ok=True)
+    hashes = stage_hashes(cfg)
+    files, reused, timing = {}, {}, {}
+    resolved = cfg.model_dump(mode="json")
+    summary: dict = {"name": cfg.name, "seed": cfg.seed, "hashes": hashes}
+
+    from ..io.hdf5 import load_packing, save_packing
+
+    # ---------------------------------------------------------------- stage 1
+    grading = cfg.grading.build()
+    path = out / f"packing-{hashes['packing']}.h5"
+    t0 = time.perf_counter()
+    if path.exists() and not force:
+        packing = load_packing(path)
+        reused["packing"] = True
+    else:
+        from ..deposition import deposit
+
+        box, fill = _deposition_args(cfg, grading)
+        packing = deposit(grading, box, n_grains=cfg.deposition.n_grains, fill_height=fill,
+                          seed=cfg.seed, progress=cfg.deposition.progress,
+                          checkpoint=path.with_suffix(".checkpoint.h5"), config=resolved,
+                          search_step=cfg.deposition.search_step)
+        save_packing(packing, path)
+        reused["packing"] = False
+    timing["packing_s"] = time.perf_counter() - t0
+    files["packing"] = str(path)
+    s = packing.summary()
+    summary["packing"] = dict(s, grains_per_s=packing.stats["n_settled"]
+                              / max(packing.stats["seconds"], 1e-9),
+                              stats=packing.stats)
+    result = RunResult(out, files, reused, summary, packing=packing)
+    if until != "packing" and cfg.voxels is not None:
+        _stage_voxels(cfg, result, hashes, resolved, force, timing)
+        if until == "flow" and cfg.flow is not None:
+            _stage_flow(cfg, result, hashes, resolved, force, timing)
+    summary["timing"] = timing
+    _write_json(out / "summary.json", summary)
+    return result
+
+
+def _stage_voxels(cfg, result, hashes, resolved, force, timing):
+    from ..grains import map_grains, void_indicator
+    from ..io.voxels_h5 import load_image, save_image
+
+    path = result.out_dir / f"voxels-{hashes['voxels']}.h5"
+    t0 = time.perf_counter()
+    if path.exists() and not force:
+        image = load_image(path)
+        result.reused["voxels"] = True
+    else:
+        grains = map_grains(result.packing, [m.model_dump(exclude_none=True)
+                                             for m in cfg.mapping], seed=cfg.seed)
+        v = cfg.voxels
+        image = void_indicator(grains, voxel_size=v.voxel_size,
+                               voxels_per_radius=None if v.voxel_size else v.voxels_per_radius,
+                               region=v.region, margin_diameters=v.margin_diameters,
+                               max_size=v.max_size, supersample=v.supersample)
+        save_image(image, path, config=resolved, seed=cfg.seed)
+        result.reused["voxels"] = False
+    timing["voxels_s"] = time.perf_counter() - t0
+    result.files["voxels"] = str(path)
+    result.image = image
+    a = image.alpha
+    result.summary["voxels"] = {"shape": list(a.shape), "voxel_size_m": image.voxel_size,
+                                "porosity_voxels": float(a.mean())}
+
+
+def _stage_flow(cfg, result, hashes, resolved, force, timing):
+    from ..io.flow_h5 import load_flow, save_flow
+    from ..lbm import permeability
+
+    path = result.out_dir / f"flow-{hashes['flow']}.h5"
+    t0 = time.perf_counter()
+    if path.exists() and not force:
+        flow = load_flow(path)
+        result.reused["flow"] = True
+    else:
+        f = cfg.flow
+        image = result.image
+        boundary = tuple("periodic" if p else "mirror" for p in image.periodic)
+        flow = permeability(image.alpha, image.voxel_size, direction=f.direction, tau=f.tau,
+                            collision=f.collision, dtype=f.dtype, tol=f.tol, window=f.window,
+                            max_steps=f.max_steps, boundary=boundary, progress=f.progress,
+                            checkpoint=path.with_suffix(".checkpoint.h5"))
+        save_flow(flow, path, config=resolved, seed=cfg.seed)
+        result.reused["flow"] = False
+    timing["flow_s"] = time.perf_counter() - t0
+    result.files["flow"] = str(path)
+    result.flow = flow
+    result.summary["flow"] = flow.to_attrs() if hasattr(flow, "to_attrs") else dict(flow)
+
+
+def _write_json(path: Path, data: dict):
+    import os
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=_jsonable))
+    os.replace(tmp, path)
+
+
+def _jsonable(o):
+    try:
+        import numpy as np
+
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, np.generic):
+            return o.item()
+    except ImportError:  # pragma: no cover
+        pass
+    return str(o)
