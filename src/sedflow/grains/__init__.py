@@ -1,0 +1,8 @@
+"""Stage 2: grain mappings (Pilotti 1998, eqs. 6-7), the void indicator alpha(x) (eq. 8) and
+the characterisation of the porous medium (section 3)."""
+
+from .mappings import Grains, Inflate, Stretch, Trigonometric, map_grains, mapping_from_dict
+from .voxelize import VoxelImage, void_indicator
+
+__all__ = ["Grains", "Inflate", "Stretch", "Trigonometric", "VoxelImage", "map_grains",
+           "mapping_from_dict", "void_indicator"]
