@@ -3,14 +3,17 @@
 import numpy as np
 
 
-def brute_force_ball(centres, radii, q, reach, lx, ly, periodic):
-    """All (index, sx, sy) with |c + shift - q| <= reach + r, shifts over 5 x 5 images."""
+def brute_force_capsule(centres, radii, q, z_hi, reach, lx, ly, periodic):
+    """All (index, sx, sy) whose image c + shift lies within reach + r of the vertical
+    segment from q = (x, y, z_lo) up to z_hi; shifts over 5 x 5 images."""
     out = set()
     shifts = range(-2, 3) if periodic else [0]
     for nx in shifts:
         for ny in shifts:
             c = centres + np.array([nx * lx, ny * ly, 0.0])
-            hit = np.linalg.norm(c - q, axis=1) <= reach + radii
+            d = c - q
+            d[:, 2] = np.maximum(np.maximum(q[2] - c[:, 2], 0.0), c[:, 2] - z_hi)
+            hit = np.linalg.norm(d, axis=1) <= reach + radii
             out |= {(int(i), float(nx * lx), float(ny * ly)) for i in np.flatnonzero(hit)}
     return out
 

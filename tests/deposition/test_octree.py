@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
-from naive import brute_force_ball
+from naive import brute_force_capsule
 
-from sedflow.deposition.octree import MAX_DEPTH, LooseOctree, query_ball
+from sedflow.deposition.octree import MAX_DEPTH, LooseOctree, query_capsule
 
 
 @pytest.mark.parametrize("periodic", [True, False])
-def test_query_ball_equals_brute_force(periodic):
+def test_query_capsule_equals_brute_force(periodic):
     rng = np.random.default_rng(7)
     lx, ly = 10.0, 7.0
     n = 1500
@@ -25,11 +25,12 @@ def test_query_ball_equals_brute_force(periodic):
     for _ in range(200):
         q = np.array([rng.uniform(-2, lx + 2), rng.uniform(-2, ly + 2), rng.uniform(-1, 26)])
         reach = rng.uniform(0.01, 3.0)
-        m = query_ball(q[0], q[1], q[2], reach, tree.s0, lx, ly, periodic, radii.max(),
-                       centres, radii, tree.child, tree.head, tree.nxt, tree.layer_root,
+        z_hi = q[2] + (rng.uniform(0, 4) if rng.random() < 0.5 else 0.0)  # ball or segment
+        m = query_capsule(q[0], q[1], q[2], z_hi, reach, tree.s0, lx, ly, periodic, radii.max(),
+                       centres, radii, tree.child, tree.head, tree.nxt, tree.layer_root, tree.rmax,
                        stack_node, stack_box, idx, sx, sy, 0, counters)
         got = {(int(idx[k]), float(sx[k]), float(sy[k])) for k in range(m)}
-        assert got == brute_force_ball(centres, radii, q, reach, lx, ly, periodic)
+        assert got == brute_force_capsule(centres, radii, q, z_hi, reach, lx, ly, periodic)
     # pruning works: far fewer grains tested than 200 full scans of all images
     assert counters[0] < 0.2 * 200 * n
 

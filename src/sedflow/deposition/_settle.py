@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .octree import insert, query_ball
+from .octree import insert, query_capsule
 
 # contact ids besides grain indices (>= 0)
 FLOOR = -1
@@ -119,22 +119,25 @@ def _normal(k, p, con_id, con_c, con_d, lx, ly, R):
 
 
 @njit(cache=True)
-def _gather(qx, qy, qz, reach, s0, lx, ly, periodic, rmax_stored, centres, radii, child, head,
-            nxt, layer_root, stack_node, stack_box, cand_idx, cand_sx, cand_sy, counters):
+def _gather(qx, qy, z_lo, z_hi, reach, s0, lx, ly, periodic, rmax_stored, centres, radii,
+            child, head, nxt, layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx,
+            cand_sy, counters):
     counters[C_QUERIES] += 1
-    return query_ball(qx, qy, qz, reach, s0, lx, ly, periodic, rmax_stored, centres, radii,
-                      child, head, nxt, layer_root, stack_node, stack_box,
-                      cand_idx, cand_sx, cand_sy, 0, counters)
+    return query_capsule(qx, qy, z_lo, z_hi, reach, s0, lx, ly, periodic, rmax_stored,
+                         centres, radii,
+                         child, head, nxt, layer_root, rmax, stack_node, stack_box,
+                         cand_idx, cand_sx, cand_sy, 0, counters)
 
 
 @njit(cache=True)
 def free_fall(p, R, eps, s0, lx, ly, periodic, rmax_stored, centres, radii, child, head, nxt,
-              layer_root, stack_node, stack_box, cand_idx, cand_sx, cand_sy, counters,
+              layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx, cand_sy, counters,
               excl_id, excl_sx, excl_sy, hit):
     """Fall vertically from ``p`` to the first contact; move ``p`` there.
 
-    The path is searched in chunks of length ``2 eps`` (one ball query each), so the work is
-    set by the distance actually fallen, not by the depth of the bed.
+    The path is searched in segments (one capsule query each: the grains within reach of
+    the segment) of length ``2 eps``, doubling up to ``256 eps``, so the work is set by the
+    distance actually fallen, not by the depth of the bed.
 
     Returns the contact id (grain index, or ``FLOOR``), with the image shift of a grain in
     ``hit[0:2]``; ``-200`` on candidate buffer overflow.
@@ -144,14 +147,15 @@ def free_fall(p, R, eps, s0, lx, ly, periodic, rmax_stored, centres, radii, chil
     best_t = t_floor
     best = FLOOR
     excl_len = EXCL_LEN * R
+    step = 2.0 * eps
     while s_a < t_floor:
-        s_b = min(s_a + 2.0 * eps, t_floor)
-        half = 0.5 * (s_b - s_a)
-        n = _gather(p[0], p[1], p[2] - s_a - half, half + R, s0, lx, ly, periodic,
-                    rmax_stored, centres, radii, child, head, nxt, layer_root, stack_node,
-                    stack_box, cand_idx, cand_sx, cand_sy, counters)
+        s_b = min(s_a + step, t_floor)
+        n = _gather(p[0], p[1], p[2] - s_b, p[2] - s_a, R, s0, lx, ly, periodic,
+                    rmax_stored, centres, radii, child, head, nxt, layer_root, rmax,
+                    stack_node, stack_box, cand_idx, cand_sx, cand_sy, counters)
         if n < 0:
             return -200
+        step = min(2.0 * step, 256.0 * eps)
         for j in range(n):
             b = cand_idx[j]
             sx = cand_sx[j]
@@ -180,8 +184,8 @@ def free_fall(p, R, eps, s0, lx, ly, periodic, rmax_stored, centres, radii, chil
 
 @njit(cache=True)
 def arc_motion(p, c, rho, e1, e2, R, eps, n_thr, thr, s0, lx, ly, periodic, walls,
-               rmax_stored, centres, radii, child, head, nxt, layer_root, stack_node, stack_box,
-               cand_idx, cand_sx, cand_sy, counters, excl_id, excl_sx, excl_sy, hit):
+               rmax_stored, centres, radii, child, head, nxt, layer_root, rmax, stack_node,
+               stack_box, cand_idx, cand_sx, cand_sy, counters, excl_id, excl_sx, excl_sy, hit):
     """Move ``p`` along the arc ``c + rho (cos u e1 + sin u e2)``, ``u >= 0``, to its first event.
 
     ``e2`` must point downwards or be horizontal (``e2[2] <= 0``). ``thr[k] = (K, P, Q)`` are
@@ -226,19 +230,21 @@ def arc_motion(p, c, rho, e1, e2, R, eps, n_thr, thr, s0, lx, ly, periodic, wall
     du = 4.0 * math.asin(min(1.0, eps / (2.0 * rho)))
     t_excl = 0.5 * EXCL_LEN * R / rho
     u_a = 0.0
+    du0 = du
     while u_a < u_cap:
         u_b = min(u_a + du, u_cap)
         um = 0.5 * (u_a + u_b)
         cm = math.cos(um)
         sm = math.sin(um)
+        zm = c[2] + rho * (cm * e1[2] + sm * e2[2])
         n = _gather(c[0] + rho * (cm * e1[0] + sm * e2[0]),
-                    c[1] + rho * (cm * e1[1] + sm * e2[1]),
-                    c[2] + rho * (cm * e1[2] + sm * e2[2]),
+                    c[1] + rho * (cm * e1[1] + sm * e2[1]), zm, zm,
                     2.0 * rho * math.sin(0.25 * (u_b - u_a)) + R, s0, lx, ly, periodic,
-                    rmax_stored, centres, radii, child, head, nxt, layer_root, stack_node,
-                    stack_box, cand_idx, cand_sx, cand_sy, counters)
+                    rmax_stored, centres, radii, child, head, nxt, layer_root, rmax,
+                    stack_node, stack_box, cand_idx, cand_sx, cand_sy, counters)
         if n < 0:
             return -200
+        n_rel = 0
         for j in range(n):
             b = cand_idx[j]
             sx = cand_sx[j]
@@ -251,6 +257,7 @@ def arc_motion(p, c, rho, e1, e2, R, eps, n_thr, thr, s0, lx, ly, periodic, wall
             Q = 2.0 * rho * (wx * e2[0] + wy * e2[1] + wz * e2[2])
             if P * P + Q * Q <= (2e-9 * rho * d) ** 2:
                 continue  # on the rotation axis: a sphere being rolled on
+            n_rel += 1
             K = wx * wx + wy * wy + wz * wz + rho * rho - d * d
             t_min = t_excl if _is_excluded(b, sx, sy, excl_id, excl_sx, excl_sy) else 0.0
             t = _entry_t(K + P, 2.0 * Q, K - P, t_min, 2.0 * GAP_TOL * d * d,
@@ -262,6 +269,8 @@ def arc_motion(p, c, rho, e1, e2, R, eps, n_thr, thr, s0, lx, ly, periodic, wall
                 hit[1] = sy
         if u_b >= u_cap or best_t <= math.tan(0.5 * u_b):
             break
+        # nothing but the grains rolled on nearby: search longer pieces
+        du = min(2.0 * du, 16.0 * du0) if n_rel == 0 else du0
         u_a = u_b
     t2 = best_t * best_t
     cu = (1.0 - t2) / (1.0 + t2)
@@ -395,8 +404,8 @@ def _exclude(k, con_id, con_c, centres, excl_id, excl_sx, excl_sy, excl_n):
 
 @njit(cache=True)
 def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stored, centres,
-                 radii, child, head, nxt, layer_root, stack_node, stack_box, cand_idx, cand_sx,
-                 cand_sy, counters, p, con_id, con_c, con_d, frame, thr, excl_id, excl_sx,
+                 radii, child, head, nxt, layer_root, rmax, stack_node, stack_box, cand_idx,
+                 cand_sx, cand_sy, counters, p, con_id, con_c, con_d, frame, thr, excl_id, excl_sx,
                  excl_sy, hit):
     """Drop one grain of radius ``R`` from ``(x0, y0, z0)`` and follow it to rest.
 
@@ -480,7 +489,7 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
         # ------------------------------------------------------------ motions
         if ncon == 0:
             ev = free_fall(p, R, eps, s0, lx, ly, periodic, rmax_stored, centres, radii, child,
-                           head, nxt, layer_root, stack_node, stack_box, cand_idx, cand_sx,
+                           head, nxt, layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx,
                            cand_sy, counters, excl_id, excl_sx, excl_sy, hit)
             if ev == -200:
                 return OVERFLOW, 0
@@ -515,8 +524,8 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
             thr[0, 0], thr[0, 1], thr[0, 2] = 0.0, e1[2], e2[2]  # lambda = n . z
             ev = arc_motion(p, cc, d, e1, e2, R, eps, 1, thr, s0, lx, ly, periodic, walls,
                             rmax_stored, centres, radii, child, head, nxt, layer_root,
-                            stack_node, stack_box, cand_idx, cand_sx, cand_sy, counters,
-                            excl_id, excl_sx, excl_sy, hit)
+                            rmax, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
+                            counters, excl_id, excl_sx, excl_sy, hit)
             for k in range(3):
                 excl_id[k] = NO_CONTACT
             excl_n = 0
@@ -564,8 +573,8 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
         thr[1, 0], thr[1, 1], thr[1, 2] = -ba * kz / det, aa * z1 / det, aa * z2 / det
         ev = arc_motion(p, frame[0:3], frame[12], frame[6:9], frame[9:12], R, eps, 2, thr, s0,
                         lx, ly, periodic, walls, rmax_stored, centres, radii, child, head, nxt,
-                        layer_root, stack_node, stack_box, cand_idx, cand_sx, cand_sy, counters,
-                        excl_id, excl_sx, excl_sy, hit)
+                        layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
+                        counters, excl_id, excl_sx, excl_sy, hit)
         for k in range(3):
             excl_id[k] = NO_CONTACT
         excl_n = 0
@@ -590,7 +599,7 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
 @njit(cache=True)
 def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly, periodic,
                   walls, z_stop, state, centres, radii, contacts, drop_index, child, head, nxt,
-                  layer_root, n_nodes, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
+                  layer_root, rmax, n_nodes, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
                   counters):
     """Settle drops ``i0 .. i1-1`` in order; append the settled ones to the packing arrays.
 
@@ -623,7 +632,7 @@ def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly,
         eps = min(R, eps_abs)
         status, ncon = settle_grain(R, drop_x[i], drop_y[i], z0, drop_tie[i], eps, s0, lx, ly,
                                     periodic, walls, state[2], centres, radii, child, head, nxt,
-                                    layer_root, stack_node, stack_box, cand_idx, cand_sx,
+                                    layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx,
                                     cand_sy, counters, p, con_id, con_c, con_d, frame, thr,
                                     excl_id, excl_sx, excl_sy, hit)
         if status == OVERFLOW:
@@ -649,7 +658,7 @@ def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly,
         if ncon > 0 and con_id[0] == FLOOR or ncon > 1 and con_id[1] == FLOOR or \
                 ncon > 2 and con_id[2] == FLOOR:
             counters[C_FLOOR] += 1
-        insert(n, x, y, p[2], R, s0, child, head, nxt, layer_root, n_nodes)
+        insert(n, x, y, p[2], R, s0, child, head, nxt, layer_root, rmax, n_nodes)
         state[0] = n + 1
         if p[2] + R > state[1]:
             state[1] = p[2] + R

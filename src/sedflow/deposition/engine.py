@@ -114,7 +114,8 @@ class _Depositor:
                 j0, j1, r, x, y, tie, self.eps_abs, self.tree.s0, self.box.lx, self.box.ly,
                 self.box.periodic, self.box.boundary == "walls", z_stop, self.state,
                 self.centres, self.radii, self.contacts, self.drop_index, self.tree.child,
-                self.tree.head, self.tree.nxt, self.tree.layer_root, self.tree.n_nodes,
+                self.tree.head, self.tree.nxt, self.tree.layer_root, self.tree.rmax,
+                self.tree.n_nodes,
                 self.stack_node, self.stack_box, self.cand_idx, self.cand_sx, self.cand_sy,
                 self.counters)
             self.drop_index[n_before:self.n] += offset
@@ -134,8 +135,14 @@ class _Depositor:
 
     def packing(self, grading_attrs, seed, stats, config) -> Packing:
         n = self.n
-        return Packing(centres=self.centres[:n].copy(), radii=self.radii[:n].copy(),
-                       supports=self.contacts[:n].copy(), drop_index=self.drop_index[:n].copy(),
+        # views when the buffers are (nearly) full, copies otherwise (to release the slack)
+        full = n + 64 >= 0.8 * self.radii.shape[0]
+
+        def cut(a):
+            return a[:n] if full else a[:n].copy()
+
+        return Packing(centres=cut(self.centres), radii=cut(self.radii),
+                       supports=cut(self.contacts), drop_index=cut(self.drop_index),
                        box=self.box, grading=grading_attrs, seed=int(seed), stats=stats,
                        config=config or {})
 
@@ -206,7 +213,8 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
     step = search_step if search_step is not None else 2.0 * grading.quantile(0.05)
     target = int(n_grains) if n_grains is not None else np.iinfo(np.int64).max
     z_stop = fill_height if fill_height is not None else math.inf
-    dep = _Depositor(box, min(target, 1 << 16), r_max, step)
+    # a known count is allocated once (no growth copies); a fill height grows by doubling
+    dep = _Depositor(box, target if n_grains is not None else 1 << 16, r_max, step)
     n_dropped = 0
     elapsed0 = 0.0
     ckpt = Path(checkpoint) if checkpoint is not None else None

@@ -10,7 +10,8 @@ A grain of radius ``r`` is stored in exactly one node: the one containing its ce
 deepest depth with ``s_D >= 2 r`` (a *loose* octree: each grain lives at the level that
 matches its size, so a wide grading does not crowd the fine levels with large grains nor
 the coarse levels with small ones). Every grain of a subtree then has its centre inside the
-subtree's cell and a radius ``<= s/2``, which is the pruning bound of :func:`query_ball`.
+subtree's cell and a radius ``<= rmax[node] <= s/2``: :func:`query_capsule` skips a subtree when
+its cell is farther than ``reach + rmax[node]`` from the ball centre.
 
 Arrays (``int32`` unless noted)
 -------------------------------
@@ -18,9 +19,10 @@ Arrays (``int32`` unless noted)
 ``head[node]``       first grain stored in the node, ``-1`` if none;
 ``nxt[grain]``       next grain in the same node's list, ``-1`` at the end;
 ``layer_root[k]``    root node of layer ``k``, ``-1`` if not created;
+``rmax[node]``       (float64) largest radius stored in the node's subtree (pruning bound);
 ``n_nodes[0]``       (int64) number of nodes in use.
 
-Memory: 36 bytes per node plus 4 bytes per grain; a packing creates at most about one node
+Memory: 44 bytes per node plus 4 bytes per grain; a packing creates at most about one node
 per grain (plus 1/7 for the ancestors), so below ~45 bytes per grain.
 """
 
@@ -44,7 +46,7 @@ def depth_for_radius(radius, s0):
 
 
 @njit(cache=True)
-def insert(grain, x, y, z, radius, s0, child, head, nxt, layer_root, n_nodes):
+def insert(grain, x, y, z, radius, s0, child, head, nxt, layer_root, rmax, n_nodes):
     """Store ``grain`` (centre ``x, y, z`` inside the box, radius ``radius``).
 
     Returns ``False`` (and stores nothing) when ``child``/``head`` or ``layer_root`` lack the
@@ -57,6 +59,8 @@ def insert(grain, x, y, z, radius, s0, child, head, nxt, layer_root, n_nodes):
         layer_root[layer] = n_nodes[0]
         n_nodes[0] += 1
     node = layer_root[layer]
+    if radius > rmax[node]:
+        rmax[node] = radius
     depth = depth_for_radius(radius, s0)
     x0, y0, z0, s = 0.0, 0.0, layer * s0, s0
     for _ in range(depth):
@@ -74,24 +78,30 @@ def insert(grain, x, y, z, radius, s0, child, head, nxt, layer_root, n_nodes):
             n_nodes[0] += 1
             child[node, octant] = nxt_node
         node = nxt_node
+        if radius > rmax[node]:
+            rmax[node] = radius
     nxt[grain] = head[node]
     head[node] = grain
     return True
 
 
 @njit(cache=True)
-def query_ball(qx, qy, qz, reach, s0, lx, ly, periodic, r_max_stored, centres, radii,
-               child, head, nxt, layer_root, stack_node, stack_box,
-               out_idx, out_sx, out_sy, n_out, counters):
-    """Append to ``out_*`` every stored grain ``b`` (or periodic image of it) with
-    ``|c_b - q| <= reach + r_b``.
+def query_capsule(qx, qy, z_lo, z_hi, reach, s0, lx, ly, periodic, r_max_stored, centres,
+                  radii, child, head, nxt, layer_root, rmax, stack_node, stack_box,
+                  out_idx, out_sx, out_sy, n_out, counters):
+    """Append to ``out_*`` every stored grain ``b`` (or periodic image of it) whose centre
+    lies within ``reach + r_b`` of the vertical segment ``(qx, qy, z_lo .. z_hi)``.
+
+    A ball query is the case ``z_lo == z_hi``; a falling grain queries the segment it is
+    about to travel (with ``reach`` its radius), which returns exactly the grains whose
+    contact sphere comes within reach of the path.
 
     Parameters
     ----------
-    qx, qy, qz : float
-        Ball centre [m], in unwrapped coordinates (may lie outside the box laterally).
+    qx, qy, z_lo, z_hi : float
+        The segment [m], in unwrapped coordinates (may lie outside the box laterally).
     reach : float
-        Ball radius [m] before adding the stored grain's radius.
+        Capsule radius [m] before adding the stored grain's radius.
     periodic : bool
         When true, images shifted by multiples of ``lx`` and ``ly`` are searched; the
         shift of each hit goes to ``out_sx``/``out_sy`` (add it to the stored centre).
@@ -115,8 +125,8 @@ def query_ball(qx, qy, qz, reach, s0, lx, ly, periodic, r_max_stored, centres, r
     else:
         nx0, nx1, ny0, ny1 = 0, 0, 0, 0
     n_layers = layer_root.shape[0]
-    k0 = max(0, int(np.floor((qz - pad - 0.5 * s0) / s0)))
-    k1 = min(n_layers - 1, int(np.floor((qz + pad + 0.5 * s0) / s0)))
+    k0 = max(0, int(np.floor((z_lo - pad - 0.5 * s0) / s0)))
+    k1 = min(n_layers - 1, int(np.floor((z_hi + pad + 0.5 * s0) / s0)))
     cap = out_idx.shape[0]
     tested = 0
     visited = 0
@@ -147,8 +157,8 @@ def query_ball(qx, qy, qz, reach, s0, lx, ly, periodic, r_max_stored, centres, r
                     # distance from the ball centre to the node's cell
                     dx = max(bx - px, 0.0, px - (bx + s))
                     dy = max(by - py, 0.0, py - (by + s))
-                    dz = max(bz - qz, 0.0, qz - (bz + s))
-                    lim = reach + 0.5 * s
+                    dz = max(bz - z_hi, 0.0, z_lo - (bz + s))
+                    lim = reach + rmax[node]
                     if dx * dx + dy * dy + dz * dz > lim * lim:
                         continue
                     visited += 1
@@ -157,7 +167,8 @@ def query_ball(qx, qy, qz, reach, s0, lx, ly, periodic, r_max_stored, centres, r
                         tested += 1
                         ex = centres[g, 0] - px
                         ey = centres[g, 1] - py
-                        ez = centres[g, 2] - qz
+                        zg = centres[g, 2]
+                        ez = max(z_lo - zg, 0.0, zg - z_hi)
                         rr = reach + radii[g]
                         if ex * ex + ey * ey + ez * ez <= rr * rr:
                             if n_out >= cap:
@@ -202,6 +213,7 @@ class LooseOctree:
         self.head = np.full(node_capacity, -1, dtype=np.int32)
         self.nxt = np.full(grain_capacity, -1, dtype=np.int32)
         self.layer_root = np.full(layer_capacity, -1, dtype=np.int32)
+        self.rmax = np.zeros(node_capacity)
         self.n_nodes = np.zeros(1, dtype=np.int64)
 
     def ensure(self, n_grains: int, z_max: float) -> None:
@@ -222,10 +234,12 @@ class LooseOctree:
         child[: self.child.shape[0]] = self.child
         self.child = child
         self.head = _grown(self.head, n, -1)
+        self.rmax = _grown(self.rmax, n, 0.0)
 
     def nbytes(self) -> int:
         """Bytes held by the tree arrays."""
-        return sum(a.nbytes for a in (self.child, self.head, self.nxt, self.layer_root))
+        return sum(a.nbytes for a in (self.child, self.head, self.nxt, self.layer_root,
+                                      self.rmax))
 
     def insert_all(self, centres: np.ndarray, radii: np.ndarray) -> None:
         """Insert grains ``0 .. len(radii)-1`` (used to rebuild from a checkpoint)."""
@@ -234,7 +248,7 @@ class LooseOctree:
         for i in range(n):
             while not insert(i, centres[i, 0], centres[i, 1], centres[i, 2], radii[i],
                              self.s0, self.child, self.head, self.nxt, self.layer_root,
-                             self.n_nodes):
+                             self.rmax, self.n_nodes):
                 self.grow_nodes()
                 self.ensure(n, float(centres[i, 2]))
 
