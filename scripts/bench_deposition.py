@@ -56,18 +56,21 @@ def random_access_rate(mib=256, steps=20_000_000) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def compile_times() -> tuple[float, float]:
+def compile_times() -> list[tuple[float, float]]:
+    """(import seconds, first-call seconds) in a fresh process: cold cache, then cached."""
     code = ("import time; t=time.perf_counter(); from sedflow import Box, Grading, deposit; "
+            "t1=time.perf_counter(); "
             "deposit(Grading.monodisperse(1.0), Box(8.0, 8.0), n_grains=50, seed=0); "
-            "print(time.perf_counter()-t)")
+            "print(t1-t, time.perf_counter()-t1)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         out = []
         for _ in range(2):
             r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                                text=True, check=True)
-            out.append(float(r.stdout.strip().splitlines()[-1]))
-    return out[0], out[1]
+            a, b = r.stdout.strip().splitlines()[-1].split()
+            out.append((float(a), float(b)))
+    return out
 
 
 def cases():
@@ -104,8 +107,9 @@ def main():
     numba.set_num_threads(1)
     print(f"sedflow deposition benchmark  (numba {numba.__version__}, 1 thread)")
     if not args.skip_compile:
-        cold, cached = compile_times()
-        print(f"JIT compile + first tiny run: cold {cold:.1f} s, cached {cached:.2f} s")
+        (imp0, cold), (imp1, cached) = compile_times()
+        print(f"JIT compile (first deposit call in a fresh process): cold {cold:.1f} s, "
+              f"cached {cached:.2f} s; import sedflow {imp1:.2f} s")
     deposit(Grading.monodisperse(1.0), Box(8.0, 8.0), n_grains=50, seed=0)  # warm-up
     ref = random_access_rate()
     print(f"machine reference: {ref / 1e6:.1f} M dependent random reads/s (256 MiB chase)")
