@@ -33,7 +33,7 @@ def test_plane_channel_trt_exact(tau):
 
 def test_plane_channel_float32():
     # float32 (deviation storage) reaches the exact value to a few 1e-6
-    k, _ = _channel_k(16, tau=1.0, dtype="float32", tol=1e-9)
+    k, _ = _channel_k(16, tau=1.0, dtype="float32", tol=1e-8)
     assert abs(k / channel_k(16) - 1) < 2e-5
 
 

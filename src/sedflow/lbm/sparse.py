@@ -143,7 +143,7 @@ def _merge_periodic(labels: np.ndarray, axes) -> np.ndarray:
             ru, rv = find(int(u)), find(int(v))
             if ru != rv:
                 parent[max(ru, rv)] = min(ru, rv)
-    root = np.array([find(a) for a in range(nlab + 1)])
+    root = np.array([find(a) for a in range(nlab + 1)], dtype=labels.dtype)
     return root[labels]
 
 
