@@ -130,3 +130,13 @@ def test_cross_sections_png(small_bed, tmp_path):
     im = void_indicator(map_grains(small_bed), voxels_per_radius=3, region="box")
     paths = save_cross_sections(im, tmp_path)
     assert len(paths) == 2 and all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_render_pore_space_offscreen(tmp_path):
+    pytest.importorskip("pyvista")
+    from sedflow.grains.characterize import render_pore_space
+
+    a = np.ones((24, 24, 24), np.uint8)
+    a[6:18, 6:18, 6:18] = 0
+    path = render_pore_space(_image(a), tmp_path / "view.png", window=(200, 200))
+    assert path.stat().st_size > 1000
