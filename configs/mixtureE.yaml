@@ -1,21 +1,26 @@
-# Table I mixture E of Pilotti (1998) (Dexter & Tanner 1972), in a periodic box.
-# Box 24 median radii wide (12 median diameters; periodic lateral boundaries, so no wall
-# effect), enough grains for a bed ~3x as high as wide.
+# Table I mixture E of Pilotti (1998) (Dexter & Tanner 1972), end to end.
+# Periodic box 20 median radii wide (no wall effect), filled to 46 median radii so that the
+# interior plug (5 median diameters from floor and free top) is ~20 median radii high.
+# Flow on a 80 x 80 x 80 plug at 4 voxels per median radius (mixture D: 2.4 voxels across the
+# radius of the smallest grains, ~10 across a median pore throat): minutes on 2 cores; raise
+# voxels_per_radius (and max_height) for converged-resolution studies.
 name: mixtureE
 seed: 1
 grading:
   kind: table1
   mixture: E
 deposition:
-  box: {lx: 24, ly: 24, unit: median_radius}
+  box: {lx: 20, ly: 20, unit: median_radius}
   boundary: periodic
-  n_grains: 40000
+  fill_height: 46
+  fill_unit: median_radius
 voxels:
-  voxels_per_radius: 6      # of the median radius
-  region: interior          # 5 median diameters from floor and free top
-  max_size: 160             # cap per axis (memory/time of the flow stage)
+  voxels_per_radius: 4      # of the median radius R50
+  region: interior          # whole lateral period; 5 median diameters from floor and top
+  max_height: 80            # voxels along z, taken from the bottom of the interior
 flow:
-  direction: z
+  direction: z              # vertical; the plug is mirrored along z (not periodic)
   tau: 1.0
+  tol: 1.0e-6
 output:
   dir: runs/{name}

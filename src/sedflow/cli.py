@@ -105,6 +105,9 @@ def main(argv=None) -> int:
     except ConfigError as err:
         print(f"configuration error:\n{err}", file=sys.stderr)
         return 2
+    except ValueError as err:  # invalid input detected by a stage, before it did any work
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("\ninterrupted: finished stages and checkpoints are kept; run the same command "
               "again to resume", file=sys.stderr)

@@ -116,12 +116,15 @@ class InflateConfig(_Section):
 
 
 class TrigConfig(_Section):
-    """Trigonometric radial map; each parameter is drawn per grain from [lo, hi]."""
+    """Trigonometric radial map (Pilotti 1998, Fig. 10b), parameters drawn per grain:
+    amplitudes C_j uniform in ``c_range``, integer frequencies from ``omega``, exponent from
+    ``a``, phase uniform in ``phase`` [rad] (see :class:`sedflow.grains.Trigonometric`)."""
 
-    c: tuple[float, float] = (0.0, 0.1)
-    omega: tuple[float, float] = (1.0, 4.0)
-    a: tuple[float, float] = (1.0, 1.0)
-    keep_mean_volume: bool = True
+    c_range: tuple[float, float] = (-0.1, 0.1)
+    omega: list[Annotated[int, Field(ge=1)]] = [2, 3, 4, 5, 6]
+    a: list[Annotated[int, Field(ge=0)]] = [1]
+    n_terms: Annotated[int, Field(ge=1, le=8)] = 3
+    phase: tuple[float, float] = (0.0, 6.283185307179586)
 
 
 class MappingStep(_Section):
@@ -139,15 +142,27 @@ class MappingStep(_Section):
                              f"inflate (got {given or 'none'})")
         return self
 
+    def to_mapping(self) -> dict:
+        """The dict form taken by :func:`sedflow.grains.map_grains`."""
+        for kind in ("stretch", "trigonometric", "inflate"):
+            sec = getattr(self, kind)
+            if sec is not None:
+                return {"kind": kind, **sec.model_dump(mode="json")}
+        raise AssertionError("validated above")  # pragma: no cover
+
 
 class VoxelConfig(_Section):
-    """Stage 2: the void indicator on a voxel grid."""
+    """Stage 2: the void indicator on a voxel grid.
+
+    ``region``: ``interior`` (five median diameters from floor, free top and walls; the whole
+    lateral period of a periodic box) or ``box``. ``max_height`` caps the image height in
+    voxels (the plug is taken from the bottom of the region), to bound the flow stage's cost.
+    """
 
     voxels_per_radius: Positive | None = 8.0
     voxel_size: Positive | None = None
     region: Literal["box", "interior"] = "interior"
-    margin_diameters: Annotated[float, Field(ge=0)] = 5.0
-    max_size: Annotated[int, Field(gt=0)] | None = None
+    max_height: Annotated[int, Field(gt=0)] | None = None
     supersample: Literal[1, 2, 4] = 1
 
 

@@ -116,22 +116,27 @@ def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
 
 def _stage_voxels(cfg, result, hashes, resolved, force, timing):
     from ..grains import map_grains, void_indicator
-    from ..io.voxels_h5 import load_image, save_image
+    from ..io.voxels_h5 import load_voxels, save_voxels
 
     path = result.out_dir / f"voxels-{hashes['voxels']}.h5"
     t0 = time.perf_counter()
     if path.exists() and not force:
-        image = load_image(path)
+        image = load_voxels(path)
         result.reused["voxels"] = True
     else:
-        grains = map_grains(result.packing, [m.model_dump(exclude_none=True)
-                                             for m in cfg.mapping], seed=cfg.seed)
+        grains = map_grains(result.packing, [m.to_mapping() for m in cfg.mapping],
+                            seed=cfg.seed)
         v = cfg.voxels
-        image = void_indicator(grains, voxel_size=v.voxel_size,
-                               voxels_per_radius=None if v.voxel_size else v.voxels_per_radius,
-                               region=v.region, margin_diameters=v.margin_diameters,
-                               max_size=v.max_size, supersample=v.supersample)
-        save_image(image, path, config=resolved, seed=cfg.seed)
+        vpr = None if v.voxel_size else v.voxels_per_radius
+        region = v.region
+        if v.max_height is not None:
+            kind_lo, kind_hi = _region_bounds(grains, v.region)
+            h = v.voxel_size or grains.median_radius() / vpr
+            top = min(kind_hi[2], kind_lo[2] + (v.max_height - 0.5) * h)
+            region = (tuple(kind_lo), (kind_hi[0], kind_hi[1], top))
+        image = void_indicator(grains, voxel_size=v.voxel_size, voxels_per_radius=vpr,
+                               region=region, supersample=v.supersample)
+        save_voxels(image, path, config=resolved)
         result.reused["voxels"] = False
     timing["voxels_s"] = time.perf_counter() - t0
     result.files["voxels"] = str(path)
@@ -139,6 +144,15 @@ def _stage_voxels(cfg, result, hashes, resolved, force, timing):
     a = image.alpha
     result.summary["voxels"] = {"shape": list(a.shape), "voxel_size_m": image.voxel_size,
                                 "porosity_voxels": float(a.mean())}
+
+
+def _region_bounds(grains, region: str):
+    if region == "interior":
+        if grains.interior_lo is None:
+            raise ValueError("voxels.region: 'interior' is not available: the bed is too thin "
+                             "for the margins; deposit more grains or use region: box")
+        return list(grains.interior_lo), list(grains.interior_hi)
+    return [0.0, 0.0, 0.0], [grains.lx, grains.ly, grains.top()]
 
 
 def _stage_flow(cfg, result, hashes, resolved, force, timing):
@@ -163,7 +177,14 @@ def _stage_flow(cfg, result, hashes, resolved, force, timing):
     timing["flow_s"] = time.perf_counter() - t0
     result.files["flow"] = str(path)
     result.flow = flow
-    result.summary["flow"] = flow.to_attrs() if hasattr(flow, "to_attrs") else dict(flow)
+    attrs = flow.to_attrs() if hasattr(flow, "to_attrs") else dict(flow)
+    attrs.pop("config", None)
+    # Kozeny-Carman with the Sauter diameter of the grains: an empirical yardstick
+    p = result.summary["packing"]
+    phi = result.summary["voxels"]["porosity_voxels"]
+    d32 = 6.0 * (1.0 - p["porosity"]) / p["specific_surface_per_m"]
+    attrs["kozeny_carman_m2"] = d32**2 * phi**3 / (180.0 * (1.0 - phi) ** 2)
+    result.summary["flow"] = attrs
 
 
 def _write_json(path: Path, data: dict):

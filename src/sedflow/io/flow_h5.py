@@ -1,0 +1,47 @@
+"""HDF5 storage of a flow result (``format = "sedflow.flow/1"``), group ``/flow``.
+
+Attributes: every scalar, string and small array of :meth:`FlowResult.to_attrs` (k in lattice
+units, m^2 and darcy, the tensor, convergence, Re, Ma, tau, boundary treatment, definitions),
+plus ``config``, ``seed`` and provenance. Dataset ``velocity`` (float32, (3, nx, ny, nz) per
+force direction) when the result holds the velocity field.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .hdf5 import atomic_h5, write_provenance
+
+FLOW_FORMAT = "sedflow.flow/1"
+
+
+def save_flow(result, path: str | Path, config: dict | None = None,
+              seed: int | None = None) -> Path:
+    """Write a :class:`~sedflow.lbm.FlowResult` to ``path`` (atomic)."""
+    path = Path(path)
+    with atomic_h5(path) as f:
+        g = f.create_group("flow")
+        write_provenance(g, FLOW_FORMAT, config, seed)
+        for key, val in result.to_attrs().items():
+            g.attrs[key] = val if not isinstance(val, (list, tuple)) else np.asarray(val)
+        if getattr(result, "velocity", None) is not None:
+            g.create_dataset("velocity", data=np.asarray(result.velocity, np.float32),
+                             compression="gzip", shuffle=True)
+    return path
+
+
+def load_flow(path: str | Path) -> dict:
+    """Read the attributes of a flow file as a dict (numbers, strings, arrays)."""
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        if "flow" not in f or f["flow"].attrs.get("format") != FLOW_FORMAT:
+            raise ValueError(f"{path}: not a sedflow flow file (format {FLOW_FORMAT})")
+        out = {}
+        for k, v in f["flow"].attrs.items():
+            out[k] = v.item() if isinstance(v, np.generic) else v
+        out["config"] = json.loads(out.get("config", "{}"))
+    return out
