@@ -6,7 +6,8 @@ For each solid fraction phi and nominal sphere diameter D (voxels) the periodic 
 L = round(D / 2 * (4 pi / (3 phi))^(1/3)) holds one sphere (centre-of-voxel voxelisation, centre at
 the cell centre).  Prints the dimensionless drag K = 2 a^2 / (9 phi k) with the voxelised solid
 fraction and the equal-volume radius, its error against the Sangani-Acrivos series at that solid
-fraction, and the error of the drag shifted to the nominal phi against Zick & Homsy (where tabulated).
+fraction, and the error of the drag shifted to the nominal phi against Zick & Homsy (where
+tabulated).
 """
 
 from __future__ import annotations

@@ -27,8 +27,8 @@ VELOCITY_DEFINITION = (
     "sample (fluid and grain; a mirrored copy counts, appended wall layers do not)"
 )
 REYNOLDS_DEFINITION = (
-    "Re = U_i d_h / nu with U_i the mean interstitial speed (sum |u| components over fluid nodes / "
-    "fluid nodes) and d_h = 4 * fluid voxels / pore-grain faces (hydraulic diameter, voxels)"
+    "Re = U_i d_h / nu with U_i the mean interstitial speed (L1 norm of the velocity summed over "
+    "fluid nodes / fluid nodes) and d_h = 4 * fluid voxels / pore-grain faces (voxels)"
 )
 MACH_DEFINITION = "Ma = max over fluid nodes of |u| / c_s, c_s = 1/sqrt(3)"
 RE_LIMIT = 0.1
