@@ -44,8 +44,8 @@ Mappings
     ``P = sum_j C_j cos^a(w_j t) sin(w_j t)`` (:func:`trig_volume_factor`). The mean radius
     over the sphere's solid angle is unchanged (the paper: "does not change the average grain
     radius"). The default ranges (``|C_j| <= 0.1``, ``a = 1``, ``w_j`` in 2..6) change the
-    mean grain volume by about +0.4 %; :func:`map_grains` rejects defaults-free ranges only
-    for ``S <= 0``, and reports the realised mean volume factor in the mapping record.
+    mean grain volume by about +0.4 %; :func:`map_grains` reports the realised mean volume
+    factor in the mapping record (``chain[i]["mean_volume_factor"]``).
 
     ``theta_0`` is a per-grain phase (an extension of the paper's formula, which has none:
     give ``phase=(0, 0)`` for the printed form).
