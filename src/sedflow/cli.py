@@ -93,6 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="list the datasets and provenance of an HDF5 product")
     i.add_argument("file", type=Path)
     i.set_defaults(func=_cmd_info)
+    from .io.export import add_export_parser
+    from .pipeline.sweep import add_sweep_parser
+
+    add_export_parser(sub)
+    add_sweep_parser(sub)
     return ap
 
 
