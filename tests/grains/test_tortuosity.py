@@ -8,11 +8,11 @@ import pytest
 from conftest import make_packing
 from sedflow.deposition import _settle
 from sedflow.deposition.octree import MAX_DEPTH, LooseOctree
-from sedflow.grains.tortuosity import fall_with_path, falling_sphere_tortuosity
+from sedflow.grains.tortuosity import falling_sphere_tortuosity
 
 
-def test_fall_with_path_ends_where_settle_grain_does(small_bed):
-    """Guard: the path-recording copy of the state machine matches stage 1 exactly."""
+def test_recorded_path_does_not_change_the_settling(small_bed):
+    """Recording the path (stage 1 kernel with a path buffer) ends where it does without."""
     p, box = small_bed, small_bed.box
     tree = LooseOctree(box.lx, box.ly, grain_capacity=p.n_grains + 16)
     tree.insert_all(p.centres, p.radii)
@@ -32,10 +32,10 @@ def test_fall_with_path_ends_where_settle_grain_does(small_bed):
                       tree.nxt, tree.layer_root, tree.rmax)
             a = bufs()
             b = bufs()
-            st_a, nc_a = _settle.settle_grain(*common, *a)
+            st_a, nc_a, _ = _settle.settle_grain(*common, *a, np.empty((0, 3)), np.empty(0))
             path = np.zeros((_settle.MAX_EVENTS + 2, 3))
             seg = np.zeros(_settle.MAX_EVENTS + 2)
-            st_b, nc_b, n_path = fall_with_path(*common, *b, path, seg)
+            st_b, nc_b, n_path = _settle.settle_grain(*common, *b, path, seg)
             assert (st_a, nc_a) == (st_b, nc_b)
             assert np.array_equal(a[6], b[6])  # resting centre
             assert np.array_equal(a[7][:nc_a], b[7][:nc_b])  # supports

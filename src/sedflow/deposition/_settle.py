@@ -403,20 +403,52 @@ def _exclude(k, con_id, con_c, centres, excl_id, excl_sx, excl_sy, excl_n):
 
 
 @njit(cache=True)
+def _record(p, path, seg_len, n, rho, c):
+    """Append ``p`` to the recorded path (no-op when ``path`` has no room, e.g. length 0).
+
+    The motion from the last point was a vertical segment (``rho < 0``) or an arc of radius
+    ``rho`` about ``c`` (at most half a turn); its length goes to ``seg_len[n]``.
+    """
+    if n >= path.shape[0] or n == 0:
+        return n
+    q = path[n - 1]
+    if rho < 0.0:
+        length = math.sqrt((p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2 + (p[2] - q[2]) ** 2)
+    else:
+        ax, ay, az = q[0] - c[0], q[1] - c[1], q[2] - c[2]
+        bx, by, bz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+        na = math.sqrt(ax * ax + ay * ay + az * az)
+        nb = math.sqrt(bx * bx + by * by + bz * bz)
+        cosu = (ax * bx + ay * by + az * bz) / max(na * nb, 1e-300)
+        length = rho * math.acos(min(1.0, max(-1.0, cosu)))
+    path[n, 0], path[n, 1], path[n, 2] = p[0], p[1], p[2]
+    seg_len[n] = length
+    return n + 1
+
+
+@njit(cache=True)
 def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stored, centres,
                  radii, child, head, nxt, layer_root, rmax, stack_node, stack_box, cand_idx,
                  cand_sx, cand_sy, counters, p, con_id, con_c, con_d, frame, thr, excl_id, excl_sx,
-                 excl_sy, hit):
+                 excl_sy, hit, path, seg_len):
     """Drop one grain of radius ``R`` from ``(x0, y0, z0)`` and follow it to rest.
 
     On return ``p`` holds the resting centre (unwrapped) and ``con_id[:ncon]`` its supports.
+    When ``path`` (K, 3) has room, ``path[k]`` receives the centre after motion ``k``
+    (``path[0]`` the start) and ``seg_len[k]`` that motion's length (segment or arc) [m];
+    pass length-0 arrays to record nothing.
 
     Returns
     -------
-    (status, ncon) : status ``SETTLED``, ``CYCLING`` (more than ``MAX_EVENTS`` motions) or
-    ``OVERFLOW`` (candidate buffer too small: grow it and call again).
+    (status, ncon, n_path) : status ``SETTLED``, ``CYCLING`` (more than ``MAX_EVENTS``
+    motions) or ``OVERFLOW`` (candidate buffer too small: grow it and call again).
     """
     p[0], p[1], p[2] = x0, y0, z0
+    n_path = 0
+    if path.shape[0] > 0:
+        path[0, 0], path[0, 1], path[0, 2] = x0, y0, z0
+        seg_len[0] = 0.0
+        n_path = 1
     ncon = 0
     excl_n = 0
     for k in range(3):
@@ -426,11 +458,11 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
         # ------------------------------------------------------------ stopped?
         for k in range(ncon):
             if con_id[k] == FLOOR:
-                return SETTLED, ncon
+                return SETTLED, ncon, n_path
         if ncon == 3:
             l0, l1, l2, ok = _stable_three(p, con_id, con_c, con_d, lx, ly, R)
             if ok and l0 >= -LAMBDA_TOL and l1 >= -LAMBDA_TOL and l2 >= -LAMBDA_TOL:
-                return SETTLED, 3
+                return SETTLED, 3, n_path
             # Unstable: follow the groove (pair) that maximises the work of the weight;
             # a pair qualifies when its reactions are >= 0 and it moves away from the third.
             best_rate = 1e-12
@@ -470,7 +502,7 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
                         drop = 10 + i
             if drop < 0:
                 counters[C_MARGINAL] += 1
-                return SETTLED, 3
+                return SETTLED, 3, n_path
             if drop >= 10:
                 keep = drop - 10
                 for j in range(3):
@@ -491,8 +523,9 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
             ev = free_fall(p, R, eps, s0, lx, ly, periodic, rmax_stored, centres, radii, child,
                            head, nxt, layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx,
                            cand_sy, counters, excl_id, excl_sx, excl_sy, hit)
+            n_path = _record(p, path, seg_len, n_path, -1.0, p)
             if ev == -200:
-                return OVERFLOW, 0
+                return OVERFLOW, 0, n_path
             for k in range(3):
                 excl_id[k] = NO_CONTACT
             _set_contact(0, ev, hit[0], hit[1], con_id, con_c, con_d, centres, radii, R)
@@ -526,11 +559,12 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
                             rmax_stored, centres, radii, child, head, nxt, layer_root,
                             rmax, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
                             counters, excl_id, excl_sx, excl_sy, hit)
+            n_path = _record(p, path, seg_len, n_path, d, cc)
             for k in range(3):
                 excl_id[k] = NO_CONTACT
             excl_n = 0
             if ev == -200:
-                return OVERFLOW, 0
+                return OVERFLOW, 0, n_path
             if ev <= -10:  # equator (or lowest point): free fall resumes
                 excl_n = _exclude(0, con_id, con_c, centres, excl_id, excl_sx, excl_sy, excl_n)
                 ncon = 0
@@ -562,7 +596,7 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
             continue
         if frame[11] > -1e-13 and frame[8] <= 0.0:
             counters[C_TWO_REST] += 1  # bottom of the groove with both reactions >= 0
-            return SETTLED, 2
+            return SETTLED, 2, n_path
         # lambda_a(u) = (kz b_b - a_b zr(u)) / det, lambda_b(u) = (a_a zr(u) - b_a kz) / det,
         # zr(u) = z1 cos u + z2 sin u
         kz = frame[5]
@@ -575,11 +609,12 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
                         lx, ly, periodic, walls, rmax_stored, centres, radii, child, head, nxt,
                         layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
                         counters, excl_id, excl_sx, excl_sy, hit)
+        n_path = _record(p, path, seg_len, n_path, frame[12], frame[0:3])
         for k in range(3):
             excl_id[k] = NO_CONTACT
         excl_n = 0
         if ev == -200:
-            return OVERFLOW, 0
+            return OVERFLOW, 0, n_path
         if ev == -10 or ev == -11:
             rel = 0 if ev == -10 else 1
             excl_n = _exclude(rel, con_id, con_c, centres, excl_id, excl_sx, excl_sy, excl_n)
@@ -588,12 +623,12 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
             ncon = 1
         elif ev == -50:
             counters[C_TWO_REST] += 1
-            return SETTLED, 2
+            return SETTLED, 2, n_path
         else:
             _set_contact(2, ev, hit[0], hit[1], con_id, con_c, con_d, centres, radii, R)
             ncon = 3
     counters[C_CYCLING] += 1
-    return CYCLING, ncon
+    return CYCLING, ncon, n_path
 
 
 @njit(cache=True)
@@ -622,6 +657,8 @@ def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly,
     excl_sx = np.zeros(3)
     excl_sy = np.zeros(3)
     hit = np.zeros(2)
+    no_path = np.empty((0, 3))
+    no_len = np.empty(0)
     for i in range(i0, i1):
         n = int(state[0])
         R = drop_r[i]
@@ -630,11 +667,11 @@ def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly,
                 or int((z0 + R) // s0) + 1 >= layer_root.shape[0]):
             return i, 1
         eps = min(R, eps_abs)
-        status, ncon = settle_grain(R, drop_x[i], drop_y[i], z0, drop_tie[i], eps, s0, lx, ly,
+        status, ncon, _ = settle_grain(R, drop_x[i], drop_y[i], z0, drop_tie[i], eps, s0, lx, ly,
                                     periodic, walls, state[2], centres, radii, child, head, nxt,
                                     layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx,
                                     cand_sy, counters, p, con_id, con_c, con_d, frame, thr,
-                                    excl_id, excl_sx, excl_sy, hit)
+                                    excl_id, excl_sx, excl_sy, hit, no_path, no_len)
         if status == OVERFLOW:
             return i, 2
         if status == CYCLING:
