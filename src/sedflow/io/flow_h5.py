@@ -2,8 +2,9 @@
 
 Attributes: every scalar, string and small array of :meth:`FlowResult.to_attrs` (k in lattice
 units, m^2 and darcy, the tensor, convergence, Re, Ma, tau, boundary treatment, definitions),
-plus ``config``, ``seed`` and provenance. Dataset ``velocity`` (float32, (3, nx, ny, nz) per
-force direction) when the result holds the velocity field.
+plus ``config``, ``seed`` and provenance. Dataset ``history`` (rows ``axis, steps,
+residual, mean velocity``: the convergence history); dataset ``velocity`` (float32,
+(3, nx, ny, nz) per force direction) when the result holds the velocity field.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ def save_flow(result, path: str | Path, config: dict | None = None,
         write_provenance(g, FLOW_FORMAT, config, seed)
         for key, val in result.to_attrs().items():
             g.attrs[key] = val if not isinstance(val, (list, tuple)) else np.asarray(val)
+        if getattr(result, "history", None) is not None:
+            g.create_dataset("history", data=np.asarray(result.history))
         if getattr(result, "velocity", None) is not None:
             g.create_dataset("velocity", data=np.asarray(result.velocity, np.float32),
                              compression="gzip", shuffle=True)
@@ -44,4 +47,8 @@ def load_flow(path: str | Path) -> dict:
         for k, v in f["flow"].attrs.items():
             out[k] = v.item() if isinstance(v, np.generic) else v
         out["config"] = json.loads(out.get("config", "{}"))
+        if "history" in f["flow"]:
+            out["history"] = f["flow/history"][:]
+        if "velocity" in f["flow"]:
+            out["velocity"] = f["flow/velocity"][:]
     return out

@@ -47,6 +47,8 @@ class FlowResult:
     component ``i`` under a body force along ``j``; columns of directions that were not run are NaN,
     columns of directions without a percolating path are 0.  If the run did not converge the tensor
     is NaN and the last estimate is kept in ``tensor_last_lu`` (it is not a valid permeability).
+    ``history`` rows are ``(axis, steps, residual, mean velocity along the force)`` after every
+    convergence window (the convergence history; not stored in ``to_attrs``).
     """
 
     direction: str
@@ -76,6 +78,7 @@ class FlowResult:
     boundary: tuple
     boundary_note: str
     velocity: np.ndarray | None = field(default=None, repr=False)
+    history: np.ndarray | None = field(default=None, repr=False)
     velocity_definition: str = VELOCITY_DEFINITION
     reynolds_definition: str = REYNOLDS_DEFINITION
     mach_definition: str = MACH_DEFINITION
@@ -110,7 +113,7 @@ class FlowResult:
         """Flat dict of scalars, strings and small arrays for HDF5 attributes (no velocity)."""
         out = {}
         for name in self.__dataclass_fields__:
-            if name == "velocity":
+            if name in ("velocity", "history"):
                 continue
             v = getattr(self, name)
             if isinstance(v, tuple):
@@ -470,7 +473,7 @@ def permeability(
     params = (direction, tau, collision, magic, dtype, g, bnd)
     fp = _fingerprint(nodes, shape, params)
     state = _load_checkpoint(checkpoint, fp)
-    steps_all, res_all, conv_all, ma_all, re_all = [], [], [], [], []
+    steps_all, res_all, conv_all, ma_all, re_all, hist = [], [], [], [], [], []
     last = np.full((3, 3), np.nan)
     velocity = [] if return_velocity else None
     updates = 0
@@ -504,6 +507,7 @@ def permeability(
                 fp,
                 state,
                 "xyz"[ax],
+                hist,
             )
             updates += (steps - int(st.get("steps", 0))) * n
             t_steps += dt
@@ -560,6 +564,7 @@ def permeability(
         converged=converged,
         steps=tuple(steps_all),
         residual=tuple(res_all),
+        history=np.asarray(hist, dtype=np.float64).reshape(-1, 4),
         reynolds=re_max,
         mach=ma_max,
         force=g,
@@ -591,8 +596,11 @@ def _run_direction(
     fp,
     state,
     name,
+    hist,
 ):
-    """Step one force direction to convergence: U, steps, residual, converged, Ma, ff, dt."""
+    """Step one force direction to convergence: U, steps, residual, converged, Ma, ff, dt.
+
+    Appends ``(axis, steps, residual, U_axis)`` to ``hist`` after every window."""
     cst, kp, km = K.make_constants(1.0 / tau, 1.0 / tau_minus, fvec, dtype)
     hf = 0.5 * fvec
     if "f" in st:
@@ -637,9 +645,10 @@ def _run_direction(
             if prev is not None:
                 norm = float(np.linalg.norm(U))
                 res = float(np.linalg.norm(U - prev)) / norm if norm > 0 else math.inf
-                if res < tol:
-                    conv = True
-                    break
+            hist.append(("xyz".index(name), steps, res, float(U["xyz".index(name)])))
+            if prev is not None and res < tol:
+                conv = True
+                break
             prev = U
             if bar is not None:
                 el = time.perf_counter() - t0

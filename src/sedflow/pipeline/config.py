@@ -176,11 +176,15 @@ class FlowConfig(_Section):
     tol: Positive = 1e-6
     window: Annotated[int, Field(gt=0)] = 100
     max_steps: Annotated[int, Field(gt=0)] = 100_000
+    save_velocity: bool = True
     progress: bool = True
 
 
 class OutputConfig(_Section):
+    """Run folder (``{name}`` is replaced by the run name) and whether to write the report."""
+
     dir: str = "runs/{name}"
+    report: bool = True
 
 
 class RunConfig(_Section):

@@ -48,6 +48,7 @@ def stage_hashes(cfg: RunConfig) -> dict:
     flow = dict(dep["flow"] or {})
     flow.pop("progress", None)
     h_flow = _hash("flow", h_vox, flow)
+    # the report is not a cached product: it is remade on every run
     return {"packing": h_pack, "voxels": h_vox, "flow": h_flow}
 
 
@@ -111,6 +112,12 @@ def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
             _stage_flow(cfg, result, hashes, resolved, force, timing)
     summary["timing"] = timing
     _write_json(out / "summary.json", summary)
+    if cfg.output.report:
+        from ..report import write_report
+
+        t0 = time.perf_counter()
+        result.files["report"] = str(write_report(result, grading))
+        timing["report_s"] = time.perf_counter() - t0
     return result
 
 
@@ -171,6 +178,7 @@ def _stage_flow(cfg, result, hashes, resolved, force, timing):
         flow = permeability(image.alpha, image.voxel_size, direction=f.direction, tau=f.tau,
                             collision=f.collision, dtype=f.dtype, tol=f.tol, window=f.window,
                             max_steps=f.max_steps, boundary=boundary, progress=f.progress,
+                            return_velocity=f.save_velocity,
                             checkpoint=path.with_suffix(".checkpoint.h5"))
         save_flow(flow, path, config=resolved, seed=cfg.seed)
         result.reused["flow"] = False

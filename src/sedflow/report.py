@@ -1,0 +1,183 @@
+"""The run report: ``report.html`` (and ``report.md``) with the plots people look at.
+
+Grading curve (nominal vs realised), porosity profile along z, cross-sections, a 3D view of
+the pore space (pyvista, off-screen), the velocity magnitude on a vertical slice, and the
+convergence history of the flow solver. Matplotlib (Agg) for 2D plots. Figures that cannot
+be made (an optional package missing, no flow stage) are listed with the reason.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    try:
+        import matplotlib
+    except ImportError as err:  # pragma: no cover - exercised without the viz extra
+        raise ImportError("the report needs matplotlib: pip install 'sedflow[viz]'") from err
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    fig.savefig(tmp, dpi=120, bbox_inches="tight")
+    os.replace(tmp, path)
+    return path
+
+
+def grading_plot(packing, grading, path: Path) -> Path:
+    """Cumulative number fraction F(r): nominal curve and the realised radii."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    r = np.sort(packing.radii)
+    ax.step(r * 1e3, np.arange(1, r.size + 1) / r.size, where="post", label="realised")
+    style = "o" if grading.discrete else "-"
+    ax.plot(grading.radii * 1e3, grading.cdf, style, mfc="none", label="nominal")
+    ax.set_xscale("log")
+    ax.set_xlabel("radius r [mm]")
+    ax.set_ylabel("F(r), by number")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def profile_plot(packing, image, path: Path) -> Path:
+    """Porosity along z: exact on the spheres, and of the voxel image's slices."""
+    plt = _plt()
+    z, phi = packing.porosity_profile()
+    fig, ax = plt.subplots(figsize=(3.5, 5))
+    ax.plot(phi, z * 1e3, label="exact (spheres)")
+    if image is not None:
+        zi = image.coordinates(2)
+        ax.plot(image.alpha.mean(axis=(0, 1)), zi * 1e3, ".", ms=2, label="voxels")
+    ax.set_xlabel("porosity")
+    ax.set_ylabel("z [mm]")
+    ax.set_xlim(0, 1)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def velocity_plot(image, velocity: np.ndarray, path: Path) -> Path:
+    """|u| on the vertical mid-plane x = const, grains masked."""
+    plt = _plt()
+    u = np.sqrt(np.sum(velocity.astype(np.float64) ** 2, axis=0))
+    ix = u.shape[0] // 2
+    sl = np.ma.masked_where(image.alpha[ix] == 0, u[ix])
+    fig, ax = plt.subplots(figsize=(5, 5))
+    h = image.voxel_size * 1e3
+    ext = (0, sl.shape[0] * h, 0, sl.shape[1] * h)
+    im = ax.imshow(sl.T, origin="lower", extent=ext, cmap="viridis")
+    ax.set_xlabel("y [mm]")
+    ax.set_ylabel("z [mm]")
+    fig.colorbar(im, ax=ax, label="|u| (lattice units)")
+    return _save(fig, path)
+
+
+def convergence_plot(history: np.ndarray, path: Path) -> Path:
+    """Relative change of the mean velocity per window against steps."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for a in np.unique(history[:, 0]).astype(int):
+        h = history[(history[:, 0] == a) & np.isfinite(history[:, 2])]
+        ax.semilogy(h[:, 1], h[:, 2], label=f"force along {'xyz'[a]}")
+    ax.set_xlabel("steps")
+    ax.set_ylabel("relative change of <u> per window")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def write_report(result, grading) -> Path:
+    """Write ``report.html`` and ``report.md`` (with PNGs) into the run folder."""
+    out = Path(result.out_dir)
+    figs: list[tuple[str, Path]] = []
+    missing: list[str] = []
+    figs.append(("Grading curve", grading_plot(result.packing, grading, out / "grading.png")))
+    figs.append(("Porosity profile", profile_plot(result.packing, result.image,
+                                                   out / "profile.png")))
+    if result.image is not None:
+        from .grains.characterize import render_pore_space, save_cross_sections
+
+        for p in save_cross_sections(result.image, out, prefix="section"):
+            figs.append((f"Cross-section {p.stem.removeprefix('section_')}", p))
+        try:
+            figs.append(("Pore space (3D)", render_pore_space(result.image,
+                                                              out / "pore_space.png")))
+        except ImportError as err:
+            missing.append(f"3D view: {err}")
+    flow = result.flow
+    if flow is not None:
+        vel = getattr(flow, "velocity", None) if not isinstance(flow, dict) \
+            else flow.get("velocity")
+        hist = getattr(flow, "history", None) if not isinstance(flow, dict) \
+            else flow.get("history")
+        if vel is not None and result.image is not None and np.ndim(vel) == 4:
+            figs.append(("Velocity magnitude, vertical mid-plane",
+                         velocity_plot(result.image, np.asarray(vel), out / "velocity.png")))
+        else:
+            missing.append("velocity slice: the flow result holds no velocity field")
+        if hist is not None and len(hist):
+            figs.append(("Convergence of the flow solver",
+                         convergence_plot(np.asarray(hist), out / "convergence.png")))
+    rows = _summary_rows(result.summary)
+    md = [f"# sedflow run report: {result.summary['name']}", "", "| quantity | value |",
+          "|---|---|"] + [f"| {k} | {v} |" for k, v in rows] + [""]
+    for title, p in figs:
+        md += [f"## {title}", "", f"![{title}]({p.name})", ""]
+    if missing:
+        md += ["## Not shown", ""] + [f"- {m}" for m in missing]
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    body = [f"<h1>sedflow run report: {html.escape(result.summary['name'])}</h1>",
+            "<table>" + "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(str(v))}</td>"
+                                "</tr>" for k, v in rows) + "</table>"]
+    for title, p in figs:
+        body.append(f"<h2>{html.escape(title)}</h2><img src='{p.name}' style='max-width:90%'>")
+    if missing:
+        body.append("<h2>Not shown</h2><ul>" + "".join(f"<li>{html.escape(m)}</li>"
+                                                        for m in missing) + "</ul>")
+    path = out / "report.html"
+    tmp = out / ".report.html.tmp"
+    tmp.write_text("<!doctype html><meta charset='utf-8'><title>sedflow report</title>"
+                   "<style>body{font-family:sans-serif;max-width:60em;margin:auto}"
+                   "td{padding:2px 12px}</style>" + "\n".join(body))
+    os.replace(tmp, path)
+    return path
+
+
+def _summary_rows(s: dict) -> list[tuple[str, str]]:
+    p = s["packing"]
+    rows = [("grains", str(p["n_grains"])), ("porosity (exact, interior)",
+                                               f"{p['porosity']:.4f}"),
+            ("specific surface S [1/m]", f"{p['specific_surface_per_m']:.4g}"),
+            ("coordination C exact / gap", f"{p['coordination_exact']:.3f} / "
+                                           f"{p['coordination_gap']:.3f}"),
+            ("max contacts M exact / gap", f"{p['max_contacts_exact']} / "
+                                           f"{p['max_contacts_gap']}")]
+    if "voxels" in s:
+        v = s["voxels"]
+        rows += [("voxels", "x".join(map(str, v["shape"])) + f" @ {v['voxel_size_m']:.3g} m"),
+                 ("porosity (voxels)", f"{v['porosity_voxels']:.4f}")]
+    if "flow" in s:
+        f = s["flow"]
+        rows += [("k [m^2]", f"{f['k_m2']:.4g}"), ("k [darcy]", f"{f['k_darcy']:.4g}"),
+                 ("Kozeny-Carman k [m^2]", f"{f['kozeny_carman_m2']:.4g}"),
+                 ("converged", str(f["converged"])), ("steps", str(f["steps"])),
+                 ("Re / Ma", f"{f['reynolds']:.2g} / {f['mach']:.2g}"),
+                 ("boundaries", str(f.get("boundary_note", "")))]
+    rows += [(k, f"{v:.2f} s") for k, v in s.get("timing", {}).items()]
+    return rows
+
+
+def load_summary(run_dir: str | Path) -> dict:
+    """The ``summary.json`` of a run folder."""
+    return json.loads((Path(run_dir) / "summary.json").read_text())
