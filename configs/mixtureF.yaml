@@ -1,7 +1,7 @@
 # Table I mixture F of Pilotti (1998) (Dexter & Tanner 1972), end to end.
-# Periodic box 20 median radii wide (no wall effect), filled to 46 median radii so that the
+# Periodic box 32 median radii wide (no wall effect), filled to 46 median radii so that the
 # interior plug (5 median diameters from floor and free top) is ~20 median radii high.
-# Flow on a 80 x 80 x 80 plug at 4 voxels per median radius (mixture D: 2.4 voxels across the
+# Flow on a 128 x 128 x ~80 plug at 4 voxels per median radius (mixture D: 2.4 voxels across the
 # radius of the smallest grains, ~10 across a median pore throat): minutes on 2 cores; raise
 # voxels_per_radius (and max_height) for converged-resolution studies.
 name: mixtureF
@@ -10,7 +10,7 @@ grading:
   kind: table1
   mixture: F
 deposition:
-  box: {lx: 20, ly: 20, unit: median_radius}
+  box: {lx: 32, ly: 32, unit: median_radius}
   boundary: periodic
   fill_height: 46
   fill_unit: median_radius

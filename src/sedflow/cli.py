@@ -11,8 +11,12 @@ from pathlib import Path
 def _print_summary(res) -> None:
     s = res.summary
     p = s["packing"]
+    gn, gr = s["grading"]["nominal"], s["grading"]["realised"]
     rows = [
         ("grains", f"{p['n_grains']}"),
+        ("R50 nominal / realised [m]", f"{gn['median_radius']:.4g} / {gr['median_radius']:.4g}"),
+        ("Sauter radius nominal / realised [m]",
+         f"{gn['sauter_radius']:.4g} / {gr['sauter_radius']:.4g}"),
         ("grains in interior region", f"{p['n_grains_region']}"),
         ("porosity (exact, interior)", f"{p['porosity']:.4f}"),
         ("specific surface S [1/m]", f"{p['specific_surface_per_m']:.4g}"),

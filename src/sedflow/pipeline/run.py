@@ -102,6 +102,10 @@ def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
     timing["packing_s"] = time.perf_counter() - t0
     files["packing"] = str(path)
     s = packing.summary()
+    from ..grading import realised_moments
+
+    summary["grading"] = {"nominal": grading.moments(),
+                          "realised": realised_moments(packing.radii)}
     summary["packing"] = dict(s, grains_per_s=packing.stats["n_settled"]
                               / max(packing.stats["seconds"], 1e-9),
                               stats=packing.stats)
