@@ -1,0 +1,64 @@
+# Every key of a sedflow run configuration, with its default and meaning.
+# Validate with:  pipeline validate configs/example_annotated.yaml --show
+# Lengths are in metres unless a *_unit key says otherwise.
+
+name: example            # run name; used in output.dir
+seed: 1                  # seeds every random number of every stage (>= 0)
+
+grading:                 # grain-size distribution, by number of grains (basis: mass converts)
+  kind: fractal          # table1 | tabulated | csv | fractal | lognormal | uniform | monodisperse
+  basis: number          # number | mass: how the curve below is given (sieve curves are by mass)
+  # kind table1:       mixture: A..F               (Pilotti 1998 Table I, discrete radii)
+  # kind tabulated:    radii: [...], cumulative: [...]   (discrete: probability at each radius)
+  # kind csv:          path: my_curve.csv          (rows "radius_m, cumulative_fraction")
+  # kind fractal:      r_min, r_max, n             (eq. 9, continuous)
+  # kind lognormal:    median, sigma [, r_min, r_max]  (ln r normal; truncated if bounds given)
+  # kind uniform:      r_min, r_max
+  # kind monodisperse: radius
+  r_min: 1.0e-4
+  r_max: 1.0e-3
+  n: 1.6
+
+deposition:              # stage 1: sedimentation (Pilotti 1998, section 2)
+  box:
+    lx: 60               # lateral size along x
+    ly: 60               # lateral size along y
+    unit: median_radius  # m | median_radius (multiples of the grading's R50)
+  boundary: periodic     # periodic (no wall effect) | walls (smooth vertical walls, the paper's vessel)
+  n_grains: 20000        # stop after this many grains ...
+  # fill_height: 50      # ... or once a grain's top reaches this height
+  # fill_unit: median_radius   # m | median_radius, for fill_height
+  # search_step: null    # octree search piece length [m]; speed only, never the result
+  progress: true         # progress bar
+
+mapping:                 # stage 2a: grain mappings, applied in this order (each kind at most once)
+  - stretch: {n: 1.0, m: 1.0, p: 1.2}          # eq. (6): X = n x, Y = m y, Z = p z
+  - trigonometric:                              # radial map r S(phi, theta), per-grain parameters
+      c_range: [-0.1, 0.1]                      # amplitudes C_j, uniform in this range
+      omega: [2, 3, 4, 5, 6]                    # integer frequencies omega_j drawn from these
+      a: [1]                                    # exponent a drawn from these
+      n_terms: 3                                # number of terms j (the paper: 3)
+      phase: [0.0, 6.283185307179586]           # per-grain phase [rad]; [0, 0] = printed form
+  - inflate: {factor: 1.05}                     # radius x factor (pressure solution, Fig. 10a)
+
+voxels:                  # stage 2b: the void indicator alpha (1 pore, 0 grain, eq. 8)
+  voxels_per_radius: 4   # voxels per median radius R50 (or give voxel_size [m] instead)
+  # voxel_size: 2.5e-5
+  region: interior       # interior (5 median diameters from floor, top and walls) | box
+  max_height: 64         # cap on the image height in voxels (bounds the flow stage's cost)
+  supersample: 1         # 1 (voxel centre) | 2 | 4 (partial volume, thresholded at 1/2)
+
+flow:                    # stage 3: D3Q19 lattice-Boltzmann permeability
+  direction: z           # x | y | z | xyz (full tensor, one force direction per column)
+  tau: 1.0               # relaxation time (> 0.5); with TRT the permeability does not depend on it
+  collision: trt         # trt (magic Lambda = 3/16) | bgk
+  dtype: float32         # float32 | float64
+  tol: 1.0e-6            # convergence: relative change of <u> over one window
+  window: 100            # steps per convergence check
+  max_steps: 100000      # a run that has not converged by then is reported as not converged
+  save_velocity: true    # keep the velocity field (report, VTK export)
+  progress: true
+
+output:
+  dir: runs/{name}       # run folder; each stage's product is cached there by content hash
+  report: true           # write report.html / report.md with the figures
