@@ -1,0 +1,12 @@
+# Diagenesis: radius inflation (pressure solution, Pilotti 1998 Fig. 10a) of Table I mixture D,
+# factor in {1.0, 1.05, 1.10, 1.15}, 4 realisations per factor (the same four packings at every
+# factor: the deposition does not depend on the mapping; each point folder deposits its own copy,
+# a few seconds against the ~1.5 min of the flow stage). 16 realisations.
+name: inflation
+base: ../mixtureD.yaml
+vary:
+  grid:
+    mapping.0.inflate.factor: [1.0, 1.05, 1.10, 1.15]   # creates mapping: [{inflate: ...}]
+seeds: 4
+until: flow
+output: runs/studies/{name}
