@@ -124,25 +124,33 @@ def test_cli_reads_back_finished_study_without_a_cluster(tiny):
 
 
 def test_bad_point_is_recorded_and_the_others_finish(client, tmp_path):
-    # fill_height 8 R50 validates, but the bed is then too thin for the interior region
-    # (5 median diameters from floor and top): the voxel stage raises at run time
-    data = {"name": "badpoint", "base": QUICK, "until": "voxels", "seeds": [1],
-            "vary": {"grid": {"deposition.fill_height": [34, 8]}}}
+    # both bad points validate, and fail at run time: with fill_height 8 R50 the bed is too
+    # thin for the interior region (5 median diameters from floor and top) once deposited;
+    # flow.max_steps below the convergence window is refused by the solver (stage 3)
+    data = {"name": "badpoint", "base": QUICK, "until": "flow", "seeds": [1],
+            "vary": {"points": [{"deposition.fill_height": 34},
+                                {"deposition.fill_height": 8},
+                                {"flow.max_steps": 50}]}}
     study = parse_study(data, "badpoint.yaml")
     res = run_study(study, client=client, out_dir=tmp_path, plots=False)
-    t = res.table.set_index("deposition.fill_height")
-    assert res.n_failed == 1 and res.n_computed == 2
-    assert t.loc[34, "status"] == "ok" and t.loc[34, "porosity_voxels"] > 0.3
-    assert t.loc[8, "status"] == "error" and t.loc[8, "error_type"] == "ValueError"
-    assert "interior" in t.loc[8, "error_message"]
-    assert t.loc[8, "porosity"] > 0  # stage 1 of the bad point did run
-    a = res.aggregate.set_index("deposition.fill_height")
-    assert a.loc[8, "n_failed"] == 1 and a.loc[8, "porosity_count"] == 0
+    t = res.table
+    good, thin, short = (t.iloc[i] for i in range(3))
+    assert res.n_failed == 2 and res.n_computed == 3
+    assert good["status"] == "ok" and good["k_m2"] > 0 and good["flow.max_steps"] == 100_000
+    assert thin["status"] == "error" and thin["error_type"] == "ValueError"
+    assert "too thin" in thin["error_message"]
+    assert len(list((tmp_path / study.realisations[1].subdir).glob("packing-*.h5"))) == 1
+    assert short["status"] == "error" and "max_steps=50" in short["error_message"]
+    # the stages a failed realisation finished keep their figures
+    assert short["porosity"] > 0.3 and short["porosity_voxels"] > 0.3
+    assert math.isnan(short["k_m2"])
+    a = res.aggregate
+    assert list(a["n_failed"]) == [0, 1, 1] and list(a["k_m2_count"]) == [1, 0, 0]
     # a failed realisation is retried by default (the finished one is not), or kept as is
     again = run_study(study, client=client, out_dir=tmp_path, plots=False)
-    assert again.n_computed == 1 and again.n_resumed == 1 and again.n_failed == 1
+    assert again.n_computed == 2 and again.n_resumed == 1 and again.n_failed == 2
     kept = run_study(study, client=client, out_dir=tmp_path, plots=False, retry_failed=False)
-    assert kept.n_computed == 0 and kept.n_failed == 1
+    assert kept.n_computed == 0 and kept.n_failed == 2
 
 
 def test_changed_flow_settings_rerun_only_the_flow(client, tmp_path):

@@ -583,10 +583,33 @@ def realise(task: dict) -> dict:
     except Exception as err:  # recorded in the table: one failure must not stop the study
         row.update(status="error", error_type=type(err).__name__, error_message=str(err),
                    traceback="".join(traceback.format_exception(err)[-6:]))
+        row.update(_finished_stages(task))
     row["total_s"] = time.perf_counter() - t0
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     write_json(Path(task["out_dir"]) / RESULT_FILE, {"version": RESULT_VERSION, "row": row})
     return row
+
+
+def _finished_stages(task: dict) -> dict:
+    """Metrics of the stages a failed realisation did finish (read from their products).
+
+    Only stage products already on disk are read (``run`` reuses them, computes nothing);
+    a second failure here leaves the row as it is: the first error is the one recorded.
+    """
+    from .run import run, stage_hashes
+
+    try:
+        cfg = parse_config(task["config"])
+        hashes = stage_hashes(cfg)
+        done = [st for st in ("packing", "voxels")
+                if (Path(task["out_dir"]) / f"{st}-{hashes[st]}.h5").is_file()]
+        if not done:
+            return {}
+        res = run(cfg, out_dir=task["out_dir"], until=done[-1], log=_no_log)
+        out = metrics_from_summary(res.summary)
+    except Exception:  # noqa: BLE001 - best effort, the realisation's own error is kept
+        return {}
+    return {k: v for k, v in out.items() if not k.endswith("_s")}
 
 
 def _no_log(*args, **kwargs) -> None:
