@@ -887,7 +887,10 @@ def _dashboard(client) -> str | None:
         services = client.scheduler_info().get("services", {})
     except Exception:  # noqa: BLE001 - informational only; an old scheduler may not answer
         services = {}
-    return client.dashboard_link if "dashboard" in services else None
+    import importlib.util
+
+    served = "dashboard" in services and importlib.util.find_spec("bokeh") is not None
+    return client.dashboard_link if served else None
 
 
 def _identity(study: Study, real: Realisation) -> dict:
