@@ -95,7 +95,7 @@ def one_run(g: Grading, n: int, seed: int):
     st = p.stats
     return (st["n_settled"] / st["seconds"], st["candidates_tested"] / st["n_settled"],
             st["queries"] / st["n_settled"], peak / n - OUTPUT_BYTES_PER_GRAIN,
-            st["n_cycling_discarded"] + st["n_marginal"])
+            st["n_cycling_discarded"] + st["n_marginal"], st["motions"] / st["n_settled"])
 
 
 def main():
@@ -111,22 +111,26 @@ def main():
         print(f"JIT compile (first deposit call in a fresh process): cold {cold:.1f} s, "
               f"cached {cached:.2f} s; import sedflow {imp1:.2f} s")
     deposit(Grading.monodisperse(1.0), Box(8.0, 8.0), n_grains=50, seed=0)  # warm-up
-    ref = random_access_rate()
-    print(f"machine reference: {ref / 1e6:.1f} M dependent random reads/s (256 MiB chase)")
-    hdr = (f"{'case':<26}{'N':>9}{'grains/s':>11}{'reads/grain':>12}{'cand/grain':>11}"
-           f"{'queries/gr':>11}{'B/grain':>9}{'odd':>5}")
+    print("machine reference: dependent random reads/s through 256 MiB, measured before "
+          "each row (M/s column)")
+    hdr = (f"{'case':<26}{'N':>9}{'grains/s':>11}{'ref M/s':>9}{'reads/grain':>12}"
+           f"{'cand/grain':>11}{'queries/gr':>11}{'motions/gr':>11}{'B/grain':>9}{'odd':>5}")
     print(hdr)
     print("-" * len(hdr))
     for name, g in cases().items():
         for n in args.n:
+            ref = random_access_rate()
             runs = [one_run(g, n, seed) for seed in range(1, args.repeat + 1)]
+            ref = 0.5 * (ref + random_access_rate())
             rate = statistics.median(r[0] for r in runs)
-            print(f"{name:<26}{n:>9}{rate:>11.0f}{ref / rate:>12.0f}"
+            print(f"{name:<26}{n:>9}{rate:>11.0f}{ref / 1e6:>9.1f}{ref / rate:>12.0f}"
                   f"{statistics.median(r[1] for r in runs):>11.0f}"
                   f"{statistics.median(r[2] for r in runs):>11.1f}"
+                  f"{statistics.median(r[5] for r in runs):>11.1f}"
                   f"{max(r[3] for r in runs):>9.0f}{max(r[4] for r in runs):>5}", flush=True)
     print("grains/s: median of runs (seeds 1..repeat), JIT excluded. reads/grain: machine "
-          "reference / grains/s. B/grain: peak traced memory per grain beyond the 52 B of "
+          "reference (mean of before and after the row) / grains/s, the cost of a grain in "
+          "dependent memory reads. B/grain: peak traced memory per grain beyond the 52 B of "
           "output arrays. odd: grains discarded (cycling) or settled marginally.")
 
 

@@ -108,3 +108,20 @@ def test_bad_arguments():
         deposit(g, Box(3.0, 10.0), n_grains=10)
     with pytest.raises(ValueError, match="'period' is not one of periodic, walls"):
         Box(10.0, 10.0, "period")
+
+
+def test_morton_reordering_does_not_change_the_packing(monkeypatch):
+    # The engine re-stores grains in Morton order (and rebuilds the octree) at every doubling
+    # of the count; the packing, in deposition order, must be the same byte for byte.
+    from sedflow.deposition import engine
+
+    g = Grading.fractal(1e-4, 1e-3, 1.6)
+    box = Box(6e-3, 6e-3, "periodic")
+    monkeypatch.setattr(engine, "REORDER_FIRST", 1 << 40)
+    plain = deposit(g, box, n_grains=5000, seed=6)
+    monkeypatch.setattr(engine, "REORDER_FIRST", 300)
+    sorted_ = deposit(g, box, n_grains=5000, seed=6)
+    assert sorted_.centres.tobytes() == plain.centres.tobytes()
+    assert np.array_equal(sorted_.supports, plain.supports)
+    assert np.array_equal(sorted_.drop_index, plain.drop_index)
+    _check_invariants(sorted_)

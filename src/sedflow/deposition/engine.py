@@ -18,11 +18,12 @@ import numpy as np
 
 from ..grading import Grading
 from . import _settle
-from .octree import MAX_DEPTH, LooseOctree
+from .octree import MAX_DEPTH, LooseOctree, morton_order
 from .packing import Box, Packing
 
 BLOCK = 1 << 16  # grains drawn per random block
 BATCH = 1 << 13  # drops per kernel call (progress / Ctrl-C granularity)
+REORDER_FIRST = 1 << 16  # first Morton re-storage of the grains (then at every doubling)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +78,8 @@ class _Depositor:
         self.stack_node = np.zeros(8 * (MAX_DEPTH + 2), dtype=np.int32)
         self.stack_box = np.zeros((8 * (MAX_DEPTH + 2), 4))
         self.n_dropped = 0
+        # internal storage order (Morton-sorted at reorders) -> deposition order
+        self.ext_of_int = np.arange(cap, dtype=np.int64)
         self._cand(4096)
 
     def _cand(self, n):
@@ -99,12 +102,50 @@ class _Depositor:
         self.state[:] = (n, float((centres[:, 2] + radii).max()) if n else 0.0,
                          float(radii.max()) if n else 0.0)
 
+    def reorder(self):
+        """Re-store the settled grains in Morton order and rebuild the octree (locality).
+
+        Grain indices inside the engine change; :meth:`ext` maps back to deposition order.
+        """
+        n = self.n
+        perm = morton_order(self.centres[:n], self.tree.s0)
+        new_of_old = np.empty(n, dtype=np.int64)
+        new_of_old[perm] = np.arange(n)
+        self.centres[:n] = self.centres[perm]
+        self.radii[:n] = self.radii[perm]
+        self.drop_index[:n] = self.drop_index[perm]
+        self.ext_of_int[:n] = self.ext_of_int[perm]
+        c = self.contacts[perm]
+        grain = c >= 0
+        c[grain] = new_of_old[c[grain]]
+        self.contacts[:n] = c
+        cap = self.centres.shape[0]
+        self.tree = LooseOctree(self.box.lx, self.box.ly,
+                                node_capacity=max(1 << 14, self.tree.child.shape[0]),
+                                layer_capacity=self.tree.layer_root.shape[0],
+                                grain_capacity=cap)
+        self.tree.insert_all(self.centres[:n], self.radii[:n])
+
+    def ext(self):
+        """(centres, radii, supports, drop_index) of the settled grains in deposition order."""
+        n = self.n
+        int_of_ext = np.empty(n, dtype=np.int64)
+        int_of_ext[self.ext_of_int[:n]] = np.arange(n)
+        c = self.contacts[int_of_ext]
+        grain = c >= 0
+        c[grain] = self.ext_of_int[c[grain]]
+        return (self.centres[int_of_ext], self.radii[int_of_ext], c,
+                self.drop_index[int_of_ext])
+
     def _grow_outputs(self):
         new = 2 * self.centres.shape[0]
         self.centres = _grow(self.centres, new, 0.0)
         self.radii = _grow(self.radii, new, 0.0)
         self.contacts = _grow(self.contacts, new, _settle.NO_CONTACT)
         self.drop_index = _grow(self.drop_index, new, 0)
+        old = self.ext_of_int.shape[0]
+        self.ext_of_int = _grow(self.ext_of_int, new, 0)
+        self.ext_of_int[old:] = np.arange(old, new)
 
     def settle(self, r, x, y, tie, j0, j1, offset, z_stop):
         """Settle drops ``j0 .. j1-1`` of the arrays; returns the index reached."""
@@ -134,15 +175,8 @@ class _Depositor:
         return j1
 
     def packing(self, grading_attrs, seed, stats, config) -> Packing:
-        n = self.n
-        # views when the buffers are (nearly) full, copies otherwise (to release the slack)
-        full = n + 64 >= 0.8 * self.radii.shape[0]
-
-        def cut(a):
-            return a[:n] if full else a[:n].copy()
-
-        return Packing(centres=cut(self.centres), radii=cut(self.radii),
-                       supports=cut(self.contacts), drop_index=cut(self.drop_index),
+        centres, radii, supports, drop_index = self.ext()
+        return Packing(centres=centres, radii=radii, supports=supports, drop_index=drop_index,
                        box=self.box, grading=grading_attrs, seed=int(seed), stats=stats,
                        config=config or {})
 
@@ -235,6 +269,11 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
                    dynamic_ncols=True)
     t0 = time.perf_counter()
     block_k = -1
+    # Morton reorders at fixed counts (each doubling from REORDER_FIRST), so the schedule,
+    # like the drops, depends only on the seed
+    next_reorder = REORDER_FIRST
+    while next_reorder <= dep.n:
+        next_reorder *= 2
     try:
         while dep.n < target and dep.state[1] < z_stop:
             k = n_dropped // BLOCK
@@ -242,19 +281,20 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
                 dr, dx, dy, dt = _draw_block(grading, box, seed, k, r_max)
                 block_k = k
             j0 = n_dropped - k * BLOCK
-            j1 = min(BLOCK, j0 + BATCH, j0 + (target - dep.n))
+            j1 = min(BLOCK, j0 + BATCH, j0 + (target - dep.n), j0 + (next_reorder - dep.n))
             n_before = dep.n
             j = dep.settle(dr, dx, dy, dt, j0, j1, k * BLOCK, z_stop)
             n_dropped = k * BLOCK + j
+            if dep.n >= next_reorder:
+                dep.reorder()
+                next_reorder *= 2
             if bar is not None:
                 bar.update(dep.n - n_before)
     except KeyboardInterrupt:
         if ckpt is not None:
             from ..io.hdf5 import write_checkpoint
 
-            n = dep.n
-            write_checkpoint(ckpt, dep.centres[:n], dep.radii[:n], dep.contacts[:n],
-                             dep.drop_index[:n], dep.counters, max(n_dropped, dep.n_dropped),
+            write_checkpoint(ckpt, *dep.ext(), dep.counters, max(n_dropped, dep.n_dropped),
                              elapsed0 + time.perf_counter() - t0)
         raise
     finally:

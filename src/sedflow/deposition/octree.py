@@ -195,6 +195,40 @@ def query_capsule(qx, qy, z_lo, z_hi, reach, s0, lx, ly, periodic, r_max_stored,
     return n_out
 
 
+@njit(cache=True)
+def insert_range(i0, i1, centres, radii, s0, child, head, nxt, layer_root, rmax, n_nodes):
+    """Insert grains ``i0 .. i1-1``; returns the first index not inserted (capacity short)."""
+    for i in range(i0, i1):
+        if not insert(i, centres[i, 0], centres[i, 1], centres[i, 2], radii[i], s0, child,
+                      head, nxt, layer_root, rmax, n_nodes):
+            return i
+    return i1
+
+
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """Spread the low 21 bits of ``v`` to every third bit (Morton interleaving)."""
+    v = v.astype(np.uint64) & np.uint64(0x1FFFFF)
+    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+                        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def morton_order(centres: np.ndarray, s0: float) -> np.ndarray:
+    """Permutation sorting grains by root layer, then Morton (Z-order) code inside it.
+
+    Grains close in space then sit close in memory, and a tree rebuilt in this order
+    allocates its nodes depth-first: a query that wanders (a small grain sieving deep into
+    the bed) touches far fewer cache lines.
+    """
+    layer = np.floor(centres[:, 2] / s0)
+    q = np.clip(((centres / s0) - np.stack([np.zeros_like(layer)] * 2 + [layer], 1))
+                * (1 << 21), 0, (1 << 21) - 1).astype(np.uint64)
+    code = _spread_bits(q[:, 0]) | (_spread_bits(q[:, 1]) << np.uint64(1)) \
+        | (_spread_bits(q[:, 2]) << np.uint64(2))
+    return np.lexsort((code, layer))
+
+
 class LooseOctree:
     """Python owner of the octree arrays: allocation, growth and bulk (re)building.
 
@@ -245,12 +279,12 @@ class LooseOctree:
         """Insert grains ``0 .. len(radii)-1`` (used to rebuild from a checkpoint)."""
         n = len(radii)
         self.ensure(n, float(centres[:n, 2].max()) if n else 0.0)
-        for i in range(n):
-            while not insert(i, centres[i, 0], centres[i, 1], centres[i, 2], radii[i],
-                             self.s0, self.child, self.head, self.nxt, self.layer_root,
-                             self.rmax, self.n_nodes):
+        i = 0
+        while i < n:
+            i = insert_range(i, n, centres, radii, self.s0, self.child, self.head, self.nxt,
+                             self.layer_root, self.rmax, self.n_nodes)
+            if i < n:
                 self.grow_nodes()
-                self.ensure(n, float(centres[i, 2]))
 
 
 def _grown(a: np.ndarray, n: int, fill) -> np.ndarray:
