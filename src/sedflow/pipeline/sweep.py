@@ -1031,7 +1031,7 @@ def plot_study(study: Study, table, agg, plot_dir: Path) -> dict:
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool)
                       for v in agg[key])
         cats = list(dict.fromkeys(agg[key])) if not numeric else None
-        groups = agg.groupby(others, sort=False) if others else [((), agg)]
+        groups = agg.groupby(others, sort=False, dropna=False) if others else [((), agg)]
         for gkey, g in groups:
             g = g[g["k_m2_count"] > 0]
             if g.empty:
