@@ -30,11 +30,18 @@ pytest.importorskip("distributed")
 
 
 @pytest.fixture(scope="module")
-def client():
+def client(tmp_path_factory):
     from distributed import Client
 
-    from sedflow.pipeline.sweep import local_cluster
+    from sedflow.pipeline.sweep import _identity, local_cluster, realise
 
+    # one realisation in this process first: with an empty Numba cache the kernels are then
+    # compiled once here (and cached) instead of once per worker
+    study = load_study(STUDIES / "tiny.yaml")
+    r = study.realisations[0]
+    warm = realise({"config": r.config, "out_dir": str(tmp_path_factory.mktemp("warm")),
+                    "until": "flow", "hash": r.hash, "row": _identity(study, r)})
+    assert warm["status"] == "ok", warm.get("traceback")
     cluster = local_cluster(workers=2, numba_threads=1, dashboard_address=":0")
     c = Client(cluster)
     yield c
