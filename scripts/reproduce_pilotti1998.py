@@ -26,15 +26,18 @@ from sedflow.pipeline.config import table1_mixture
 HERE = Path(__file__).resolve().parent
 NOTES = """\
 Notes. Porosity agrees with Pilotti's Table II within 1 % for every mixture (his own comparison
-with Dexter & Tanner's measurements allowed 3 %), and falls from A to F as his does; S is 1–2.5 %
-below his values (his S presumably from the same formula on his plugs; ours is within 1.5 % of
+with Dexter & Tanner's measurements allowed 3 %), and falls from A to F as his does; S is 1–2.5
+% below his values (his S presumably from the same formula on his plugs; ours is within 1.5 % of
 Dexter & Tanner's measured S for B–F). Exact-contact coordination is 6.0 by construction (each
 grain adds three supports); Pilotti's 6.4–6.7 need a near-contact tolerance of a few per cent of
-the diameter, which he does not state (`--gap` sets ours; for mixture A, 20,000 grains, seed 1: C = 6.00 / 6.13 / 6.26 / 6.39 / 6.66 at gaps 0 / 1 / 2 / 3 / 5 % of r_i + r_j, so his 6.43 matches a ~3 % tolerance). For the fractal series Pilotti writes
-that at fixed Rmax/rmin, increasing n "does not lead to a decrease of φ"; here φ falls from n = 0.5
-to n = 2 and then levels off. The plug margin (5 median diameters) is small compared with the
-largest grains at large n (10 R50 ≈ 1.3 Rmax at n = 3), so the wall effect of the large grains is
-not fully excluded there."""
+the diameter, which he does not state (`--gap` sets ours; for mixture A, 20,000 grains, seed 1:
+C = 6.00 / 6.13 / 6.26 / 6.39 / 6.66 at gaps 0 / 1 / 2 / 3 / 5 % of r_i + r_j, so his 6.43
+matches a ~3 % tolerance). For the fractal series Pilotti writes that at fixed Rmax/rmin,
+increasing n "does not lead to a decrease of φ"; here φ falls from n = 0.5 to n = 2 and then
+levels off. The plug margin (5 median diameters) is small compared with the largest grains at
+large n (10 R50 ≈ 1.3 Rmax at n = 3), so the wall effect of the large grains is not fully
+excluded there.
+"""
 REFERENCE = HERE.parent.parent / "shared" / "reference"
 
 

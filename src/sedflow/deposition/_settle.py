@@ -632,6 +632,15 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
 
 
 @njit(cache=True)
+def work_buffers():
+    """The small per-grain work arrays of :func:`settle_grain`, in its argument order after
+    ``counters``: ``p, con_id, con_c, con_d, frame, thr, excl_id, excl_sx, excl_sy, hit``."""
+    return (np.empty(3), np.empty(4, dtype=np.int64), np.empty((4, 3)), np.empty(4),
+            np.empty(17), np.empty((2, 3)), np.empty(3, dtype=np.int64), np.zeros(3),
+            np.zeros(3), np.zeros(2))
+
+
+@njit(cache=True)
 def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly, periodic,
                   walls, z_stop, state, centres, radii, contacts, drop_index, child, head, nxt,
                   layer_root, rmax, n_nodes, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
@@ -647,16 +656,7 @@ def deposit_batch(i0, i1, drop_r, drop_x, drop_y, drop_tie, eps_abs, s0, lx, ly,
     Returns ``(i, code)``: ``code = 0`` all done (``i = i1``); ``1`` a capacity (nodes, layers,
     output arrays) is short; ``2`` the candidate buffer overflowed; drop ``i`` is still to do.
     """
-    p = np.empty(3)
-    con_id = np.empty(4, dtype=np.int64)
-    con_c = np.empty((4, 3))
-    con_d = np.empty(4)
-    frame = np.empty(17)
-    thr = np.empty((2, 3))
-    excl_id = np.empty(3, dtype=np.int64)
-    excl_sx = np.zeros(3)
-    excl_sy = np.zeros(3)
-    hit = np.zeros(2)
+    p, con_id, con_c, con_d, frame, thr, excl_id, excl_sx, excl_sy, hit = work_buffers()
     no_path = np.empty((0, 3))
     no_len = np.empty(0)
     for i in range(i0, i1):

@@ -24,6 +24,7 @@ from ..deposition._settle import (
     N_COUNTERS,
     OVERFLOW,
     settle_grain,
+    work_buffers,
 )
 from ..deposition.octree import MAX_DEPTH, LooseOctree
 
@@ -105,16 +106,7 @@ def falling_sphere_tortuosity(packing, n_spheres: int = 100, radius_fraction: fl
     cap = 4096
     cand_idx, cand_sx, cand_sy = np.zeros(cap, np.int32), np.zeros(cap), np.zeros(cap)
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
-    p = np.empty(3)
-    con_id = np.empty(4, dtype=np.int64)
-    con_c = np.empty((4, 3))
-    con_d = np.empty(4)
-    frame = np.empty(17)
-    thr = np.empty((2, 3))
-    excl_id = np.empty(3, dtype=np.int64)
-    excl_sx = np.zeros(3)
-    excl_sy = np.zeros(3)
-    hit = np.zeros(2)
+    p, con_id, con_c, con_d, frame, thr, excl_id, excl_sx, excl_sy, hit = work_buffers()
     path = np.zeros((MAX_EVENTS + 2, 3))
     seg = np.zeros(MAX_EVENTS + 2)
     rng = np.random.default_rng(seed)
