@@ -65,7 +65,7 @@ def _deposition_args(cfg: RunConfig, grading):
 
 
 def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
-        force: bool = False, log=print) -> RunResult:
+        force: bool = False) -> RunResult:
     """Run the stages of ``cfg`` up to ``until`` (``packing``, ``voxels`` or ``flow``).
 
     Stages whose section is absent from the configuration are skipped. Products already in
