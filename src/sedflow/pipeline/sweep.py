@@ -575,7 +575,7 @@ def realise(task: dict) -> dict:
         cfg = parse_config(task["config"], row.get("name", "<realisation>"))
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            res = run(cfg, out_dir=task["out_dir"], until=task["until"], log=_no_log)
+            res = run(cfg, out_dir=task["out_dir"], until=task["until"])
         row.update(metrics_from_summary(res.summary))
         row["computed_stages"] = ",".join(k for k, v in res.reused.items() if not v)
         msgs = list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))
@@ -605,7 +605,7 @@ def _finished_stages(task: dict) -> dict:
                 if (Path(task["out_dir"]) / f"{st}-{hashes[st]}.h5").is_file()]
         if not done:
             return {}
-        res = run(cfg, out_dir=task["out_dir"], until=done[-1], log=_no_log)
+        res = run(cfg, out_dir=task["out_dir"], until=done[-1])
         out = metrics_from_summary(res.summary)
     except Exception:  # noqa: BLE001 - best effort, the realisation's own error is kept
         return {}
