@@ -1,9 +1,10 @@
 """The run report: ``report.html`` (and ``report.md``) with the plots people look at.
 
-Grading curve (nominal vs realised), porosity profile along z, cross-sections, a 3D view of
-the pore space (pyvista, off-screen), the velocity magnitude on a vertical slice, and the
-convergence history of the flow solver. Matplotlib (Agg) for 2D plots. Figures that cannot
-be made (an optional package missing, no flow stage) are listed with the reason.
+Grading curve (nominal vs realised), porosity profile along z, cross-sections, the REV
+curve (porosity of growing balls), a 3D view of the pore space (pyvista, off-screen), the
+velocity magnitude on a vertical slice, and the convergence history of the flow solver.
+Matplotlib (Agg) for 2D plots. Figures that cannot be made (an optional package missing, no
+flow stage) are listed with the reason.
 """
 
 from __future__ import annotations
@@ -83,6 +84,21 @@ def velocity_plot(image, velocity: np.ndarray, path: Path) -> Path:
     return _save(fig, path)
 
 
+def rev_plot(image, r50: float, path: Path) -> Path:
+    """Porosity of balls of growing radius about the image centre (REV; Pilotti Fig. 8)."""
+    from .grains.characterize import radial_porosity
+
+    plt = _plt()
+    r = radial_porosity(image, r50=r50)
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(r["r_over_r50"], r["porosity"])
+    ax.set_xlabel("ball radius / R50")
+    ax.set_ylabel("porosity inside the ball")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
 def convergence_plot(history: np.ndarray, path: Path) -> Path:
     """Relative change of the mean velocity per window against steps."""
     plt = _plt()
@@ -110,6 +126,9 @@ def write_report(result, grading) -> Path:
 
         for p in save_cross_sections(result.image, out, prefix="section"):
             figs.append((f"Cross-section {p.stem.removeprefix('section_')}", p))
+        figs.append(("Representative elementary volume (porosity of growing balls)",
+                     rev_plot(result.image, float(np.median(result.packing.radii)),
+                              out / "rev.png")))
         try:
             figs.append(("Pore space (3D)", render_pore_space(result.image,
                                                               out / "pore_space.png")))
@@ -167,6 +186,17 @@ def _summary_rows(s: dict) -> list[tuple[str, str]]:
         v = s["voxels"]
         rows += [("voxels", "x".join(map(str, v["shape"])) + f" @ {v['voxel_size_m']:.3g} m"),
                  ("porosity (voxels)", f"{v['porosity_voxels']:.4f}")]
+    if "characterization" in s:
+        c = s["characterization"]
+        for key, label in (("specific_surface_voxel_per_m", "S voxels, smoothed [1/m]"),
+                           ("specific_surface_voxel_raw_per_m", "S voxels, raw [1/m]"),
+                           ("specific_surface_exact_per_m", "S exact in the image [1/m]"),
+                           ("connected_porosity", "connected porosity"),
+                           ("isolated_porosity", "isolated porosity"),
+                           ("percolates", "pore space percolates along x, y, z")):
+            if c.get(key) is not None:
+                v = c[key]
+                rows.append((label, f"{v:.4g}" if isinstance(v, float) else str(v)))
     if "flow" in s:
         f = s["flow"]
         rows += [("k [m^2]", f"{f['k_m2']:.4g}"), ("k [darcy]", f"{f['k_darcy']:.4g}"),

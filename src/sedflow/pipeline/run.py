@@ -131,12 +131,12 @@ def _stage_voxels(cfg, result, hashes, resolved, force, timing):
 
     path = result.out_dir / f"voxels-{hashes['voxels']}.h5"
     t0 = time.perf_counter()
+    # the analytic grains are cheap to remake (milliseconds) and are needed for exact metrics
+    grains = map_grains(result.packing, [m.to_mapping() for m in cfg.mapping], seed=cfg.seed)
     if path.exists() and not force:
         image = load_voxels(path)
         result.reused["voxels"] = True
     else:
-        grains = map_grains(result.packing, [m.to_mapping() for m in cfg.mapping],
-                            seed=cfg.seed)
         v = cfg.voxels
         vpr = None if v.voxel_size else v.voxels_per_radius
         region = v.region
@@ -155,6 +155,14 @@ def _stage_voxels(cfg, result, hashes, resolved, force, timing):
     a = image.alpha
     result.summary["voxels"] = {"shape": list(a.shape), "voxel_size_m": image.voxel_size,
                                 "porosity_voxels": float(a.mean())}
+    from importlib.util import find_spec
+
+    from ..grains.characterize import characterize
+
+    t0 = time.perf_counter()
+    result.summary["characterization"] = characterize(
+        image, grains, surface=find_spec("skimage") is not None)
+    timing["characterization_s"] = time.perf_counter() - t0
 
 
 def _region_bounds(grains, region: str):
