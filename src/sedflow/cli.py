@@ -64,6 +64,26 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _cmd_flow(args) -> int:
+    from .io.flow_h5 import save_flow
+    from .io.voxels_h5 import load_voxels
+    from .lbm import permeability
+
+    image = load_voxels(args.image)
+    boundary = tuple("periodic" if p else "mirror" for p in image.periodic)
+    res = permeability(image.alpha, image.voxel_size, direction=args.direction, tau=args.tau,
+                       collision=args.collision, dtype=args.dtype, tol=args.tol,
+                       max_steps=args.max_steps, boundary=boundary, progress=True,
+                       return_velocity=args.velocity)
+    out = args.out or args.image.with_name(f"flow-{args.direction}-{args.image.stem}.h5")
+    save_flow(res, out, config={"flow_cli": {k: str(v) for k, v in vars(args).items()
+                                             if k != "func"}})
+    print(f"k = {res.k_m2:.4g} m^2 = {res.k_darcy:.4g} darcy ({args.direction}), "
+          f"converged {res.converged} after {res.steps} steps; {res.boundary_note}")
+    print(f"written {out}")
+    return 0
+
+
 def _cmd_info(args) -> int:
     import h5py
 
@@ -94,6 +114,17 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
     v.add_argument("--show", action="store_true", help="print the resolved configuration")
     v.set_defaults(func=_cmd_validate)
+    f = sub.add_parser("flow", help="permeability of a voxel image (a stage 2 HDF5 file)")
+    f.add_argument("image", type=Path)
+    f.add_argument("--direction", choices=("x", "y", "z", "xyz"), default="z")
+    f.add_argument("--tau", type=float, default=1.0)
+    f.add_argument("--collision", choices=("trt", "bgk"), default="trt")
+    f.add_argument("--dtype", choices=("float32", "float64"), default="float32")
+    f.add_argument("--tol", type=float, default=1e-6)
+    f.add_argument("--max-steps", type=int, default=100_000)
+    f.add_argument("--velocity", action="store_true", help="store the velocity field")
+    f.add_argument("--out", type=Path, help="flow HDF5 file (default beside the image)")
+    f.set_defaults(func=_cmd_flow)
     i = sub.add_parser("info", help="list the datasets and provenance of an HDF5 product")
     i.add_argument("file", type=Path)
     i.set_defaults(func=_cmd_info)

@@ -73,3 +73,15 @@ def test_bad_config_message_and_nothing_written(tmp_path):
 def test_validate(tmp_path):
     r = _pipeline("validate", "configs/mixtureD.yaml")
     assert r.returncode == 0 and "valid" in r.stdout
+
+
+def test_flow_command_on_a_voxel_file_matches_the_pipeline(quick_run, tmp_path):
+    out, _ = quick_run
+    vox = next(out.glob("voxels-*.h5"))
+    r = _pipeline("flow", vox, "--tol", "1e-5", "--out", tmp_path / "f.h5")
+    assert r.returncode == 0, r.stderr[-2000:]
+    from sedflow.io.flow_h5 import load_flow
+
+    k_cli = load_flow(tmp_path / "f.h5")["k_m2"]
+    k_run = json.loads((out / "summary.json").read_text())["flow"]["k_m2"]
+    assert k_cli == pytest.approx(k_run, rel=1e-6)  # same image, solver and tolerance
