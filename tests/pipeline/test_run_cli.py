@@ -83,5 +83,5 @@ def test_flow_command_on_a_voxel_file_matches_the_pipeline(quick_run, tmp_path):
     from sedflow.io.flow_h5 import load_flow
 
     k_cli = load_flow(tmp_path / "f.h5")["k_m2"]
-    k_run = json.loads((out / "summary.json").read_text())["flow"]["k_m2"]
+    k_run = load_flow(next(out.glob("flow-*.h5")))["k_m2"]
     assert k_cli == pytest.approx(k_run, rel=1e-6)  # same image, solver and tolerance
