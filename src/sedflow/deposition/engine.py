@@ -147,9 +147,16 @@ class _Depositor:
         self.ext_of_int = _grow(self.ext_of_int, new, 0)
         self.ext_of_int[old:] = np.arange(old, new)
 
-    def settle(self, r, x, y, tie, j0, j1, offset, z_stop):
+    def warm_up(self):
+        """Compile (or load from the cache) the kernel with a call that settles nothing, so
+        that timings exclude the JIT."""
+        e = np.empty(0)
+        self.settle(e, e, e, e, 0, 0, 0, math.inf, force_call=True)
+
+    def settle(self, r, x, y, tie, j0, j1, offset, z_stop, force_call=False):
         """Settle drops ``j0 .. j1-1`` of the arrays; returns the index reached."""
-        while j0 < j1:
+        while j0 < j1 or force_call:
+            force_call = False
             n_before = self.n
             j, code = _settle.deposit_batch(
                 j0, j1, r, x, y, tie, self.eps_abs, self.tree.s0, self.box.lx, self.box.ly,
@@ -267,6 +274,7 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
 
         bar = tqdm(total=n_grains, initial=dep.n, unit="grain", desc="deposition",
                    dynamic_ncols=True)
+    dep.warm_up()  # the reported time excludes the JIT compilation
     t0 = time.perf_counter()
     block_k = -1
     # Morton reorders at fixed counts (each doubling from REORDER_FIRST), so the schedule,
@@ -336,6 +344,7 @@ def settle_sequence(radii, x, y, box: Box, tie=None, bed: Packing | None = None,
     dep = _Depositor(box, n0 + r.size, r_max, step)
     if bed is not None and n0:
         dep.load(bed.centres, bed.radii, bed.supports, bed.drop_index)
+    dep.warm_up()
     t0 = time.perf_counter()
     dep.settle(r, x, y, t, 0, r.size, 0, math.inf)
     stats = dep.stats(r.size, time.perf_counter() - t0)
