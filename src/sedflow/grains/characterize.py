@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._labels import merge_periodic, structure
 from . import _surface_kernels
 from .mappings import Grains
 from .voxelize import VoxelImage
@@ -235,53 +236,6 @@ class Connectivity:
     pore_connectivity: int
 
 
-def _structure(conn: int):
-    from scipy import ndimage
-
-    rank = {6: 1, 18: 2, 26: 3}[conn]
-    return ndimage.generate_binary_structure(3, rank)
-
-
-def _merge_periodic(lab: np.ndarray, n: int, axes, conn: int, periodic) -> np.ndarray:
-    """Root label of each label after joining components across the faces of ``axes``."""
-    parent = np.arange(n + 1)
-
-    def find(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    rank = {6: 1, 18: 2, 26: 3}[conn]
-    for a in axes:
-        f0 = np.moveaxis(lab, a, 0)[0]
-        f1 = np.moveaxis(lab, a, 0)[-1]
-        other = [i for i in range(3) if i != a]
-        for du in (-1, 0, 1):
-            for dv in (-1, 0, 1):
-                if 1 + abs(du) + abs(dv) > rank:
-                    continue
-                g = f1
-                for ax2, d in ((0, du), (1, dv)):
-                    if d == 0:
-                        continue
-                    if periodic[other[ax2]]:
-                        g = np.roll(g, d, axis=ax2)
-                    else:
-                        g = np.roll(g, d, axis=ax2)
-                        sl = [slice(None), slice(None)]
-                        sl[ax2] = 0 if d > 0 else -1
-                        g = g.copy()
-                        g[tuple(sl)] = 0
-                both = (f0 > 0) & (g > 0)
-                pairs = np.unique(np.stack([f0[both], g[both]], axis=1), axis=0)
-                for p, q in pairs:
-                    rp, rq = find(p), find(q)
-                    if rp != rq:
-                        parent[max(rp, rq)] = min(rp, rq)
-    return np.array([find(i) for i in range(n + 1)])
-
-
 def connectivity(image: VoxelImage, pore_connectivity: int = 6) -> Connectivity:
     """Pore components, isolated pores, percolation and grain clusters
     (``scipy.ndimage.label``; module docstring for the definitions)."""
@@ -291,9 +245,9 @@ def connectivity(image: VoxelImage, pore_connectivity: int = 6) -> Connectivity:
         raise ValueError(f"pore_connectivity: {pore_connectivity!r} is not one of 6, 18, 26")
     per = tuple(bool(p) for p in image.periodic)
     pores = image.alpha == 1
-    lab, n = ndimage.label(pores, structure=_structure(pore_connectivity))
+    lab, n = ndimage.label(pores, structure=structure(pore_connectivity))
     per_axes = [a for a in range(3) if per[a]]
-    root = _merge_periodic(lab, n, per_axes, pore_connectivity, per)
+    root = merge_periodic(lab, n, per_axes, pore_connectivity, per)
     comp_size = np.bincount(root[lab.ravel()], minlength=n + 1)
     comp_size[0] = 0
     roots = np.unique(root[1:]) if n else np.zeros(0, int)
@@ -311,12 +265,12 @@ def connectivity(image: VoxelImage, pore_connectivity: int = 6) -> Connectivity:
     iso_vox = int(sum(iso_sizes))
     perc = []
     for a in range(3):
-        r_a = _merge_periodic(lab, n, [b for b in per_axes if b != a], pore_connectivity, per)
+        r_a = merge_periodic(lab, n, [b for b in per_axes if b != a], pore_connectivity, per)
         f0 = set(r_a[np.unique(np.moveaxis(lab, a, 0)[0])]) - {0}
         f1 = set(r_a[np.unique(np.moveaxis(lab, a, 0)[-1])]) - {0}
         perc.append(bool(f0 & f1))
-    glab, gn = ndimage.label(~pores, structure=_structure(26))
-    groot = _merge_periodic(glab, gn, per_axes, 26, per)
+    glab, gn = ndimage.label(~pores, structure=structure(26))
+    groot = merge_periodic(glab, gn, per_axes, 26, per)
     n_clusters = int(np.unique(groot[1:]).size) if gn else 0
     return Connectivity(
         n_pore_components=int(roots.size), n_isolated_pores=len(iso),

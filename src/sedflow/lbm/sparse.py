@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .._labels import merge_periodic
 from .lattice import OPP, C, Q
 
 __all__ = [
@@ -124,29 +125,6 @@ def aa_addresses(domain: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     return _table(domain, nodes, aa=True)
 
 
-def _merge_periodic(labels: np.ndarray, axes) -> np.ndarray:
-    """Relabel so that clusters touching across the periodic faces of ``axes`` share one label."""
-    nlab = int(labels.max())
-    parent = np.arange(nlab + 1)
-
-    def find(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    for a in axes:
-        lo = np.take(labels, 0, axis=a).ravel()
-        hi = np.take(labels, -1, axis=a).ravel()
-        both = (lo > 0) & (hi > 0)
-        for u, v in np.unique(np.stack([lo[both], hi[both]], axis=1), axis=0):
-            ru, rv = find(int(u)), find(int(v))
-            if ru != rv:
-                parent[max(ru, rv)] = min(ru, rv)
-    root = np.array([find(a) for a in range(nlab + 1)], dtype=labels.dtype)
-    return root[labels]
-
-
 def percolating_mask(alpha: np.ndarray, axis: int, periodic_axes) -> np.ndarray:
     """Boolean mask of the pore voxels in face-connected clusters that join the two faces normal
     to ``axis`` (``scipy.ndimage.label``, 6-connectivity; clusters are merged across the faces of
@@ -158,7 +136,8 @@ def percolating_mask(alpha: np.ndarray, axis: int, periodic_axes) -> np.ndarray:
         return np.zeros(alpha.shape, dtype=bool)
     others = [a for a in periodic_axes if a != axis]
     if others:
-        labels = _merge_periodic(labels, others)
+        periodic = tuple(a in periodic_axes for a in range(3))
+        labels = merge_periodic(labels, nlab, others, 6, periodic)[labels]
     lo = np.unique(np.take(labels, 0, axis=axis))
     hi = np.unique(np.take(labels, -1, axis=axis))
     spanning = np.intersect1d(lo[lo > 0], hi[hi > 0])
