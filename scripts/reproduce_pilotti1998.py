@@ -41,16 +41,9 @@ excluded there.
 REFERENCE = HERE.parent.parent / "shared" / "reference"
 
 
-def published():
-    path = REFERENCE / "table2_pilotti.csv"
-    if not path.exists():
-        return {}
-    rows = list(csv.reader(ln for ln in path.open() if not ln.startswith("#")))
-    return {r[0]: [float(x) for x in r[1:]] for r in rows[1:]}
-
-
-def measured():
-    path = REFERENCE / "table1_measured.csv"
+def reference_table(name: str) -> dict:
+    """Rows of a ``../shared/reference`` CSV keyed by mixture ({} when it is not there)."""
+    path = REFERENCE / name
     if not path.exists():
         return {}
     rows = list(csv.reader(ln for ln in path.open() if not ln.startswith("#")))
@@ -181,7 +174,8 @@ def main():
     ap.add_argument("--no-figures", action="store_true")
     args = ap.parse_args()
     seeds = range(1, args.seeds + 1)
-    pub, meas = published(), measured()
+    pub = reference_table("table2_pilotti.csv")
+    meas = reference_table("table1_measured.csv")
     lines = [
         "# Reproduction of Pilotti (1998), Tables II and III",
         "",

@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .hdf5 import atomic_h5, write_provenance
+from .hdf5 import artifact_group, atomic_h5, write_provenance
 
 FLOW_FORMAT = "sedflow.flow/1"
 
@@ -41,14 +41,13 @@ def load_flow(path: str | Path) -> dict:
     """Read the attributes of a flow file as a dict (numbers, strings, arrays)."""
     path = Path(path)
     with h5py.File(path, "r") as f:
-        if "flow" not in f or f["flow"].attrs.get("format") != FLOW_FORMAT:
-            raise ValueError(f"{path}: not a sedflow flow file (format {FLOW_FORMAT})")
+        g = artifact_group(f, path, "flow", FLOW_FORMAT, "flow file")
         out = {}
-        for k, v in f["flow"].attrs.items():
+        for k, v in g.attrs.items():
             out[k] = v.item() if isinstance(v, np.generic) else v
         out["config"] = json.loads(out.get("config", "{}"))
-        if "history" in f["flow"]:
-            out["history"] = f["flow/history"][:]
-        if "velocity" in f["flow"]:
-            out["velocity"] = f["flow/velocity"][:]
+        if "history" in g:
+            out["history"] = g["history"][:]
+        if "velocity" in g:
+            out["velocity"] = g["velocity"][:]
     return out

@@ -70,6 +70,13 @@ def write_provenance(group: h5py.Group, fmt: str, config: dict | None, seed: int
         group.attrs[key] = val
 
 
+def artifact_group(f: h5py.File, path, name: str, fmt: str, what: str) -> h5py.Group:
+    """The group ``name`` of an open file, after checking its ``format`` attribute."""
+    if name not in f or f[name].attrs.get("format") != fmt:
+        raise ValueError(f"{path}: not a sedflow {what} (format {fmt})")
+    return f[name]
+
+
 def contact_list(supports: np.ndarray) -> np.ndarray:
     """``(grain, other)`` rows from the per-grain supports (see module docstring)."""
     i = np.repeat(np.arange(supports.shape[0], dtype=np.int32), supports.shape[1])
@@ -104,9 +111,7 @@ def load_packing(path: str | Path):
 
     path = Path(path)
     with h5py.File(path, "r") as f:
-        if "packing" not in f or f["packing"].attrs.get("format") != PACKING_FORMAT:
-            raise ValueError(f"{path}: not a sedflow packing file (format {PACKING_FORMAT})")
-        g = f["packing"]
+        g = artifact_group(f, path, "packing", PACKING_FORMAT, "packing file")
         a = g.attrs
         return Packing(
             centres=g["centres"][:], radii=g["radii"][:], supports=g["supports"][:],

@@ -40,7 +40,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .hdf5 import atomic_h5, write_provenance
+from .hdf5 import artifact_group, atomic_h5, write_provenance
 
 VOXELS_FORMAT = "sedflow.voxels/1"
 GRAINS_FORMAT = "sedflow.grains/1"
@@ -93,9 +93,7 @@ def load_voxels(path: str | Path):
 
     path = Path(path)
     with h5py.File(path, "r") as f:
-        if "voxels" not in f or f["voxels"].attrs.get("format") != VOXELS_FORMAT:
-            raise ValueError(f"{path}: not a sedflow voxel image (format {VOXELS_FORMAT})")
-        g = f["voxels"]
+        g = artifact_group(f, path, "voxels", VOXELS_FORMAT, "voxel image")
         a = g.attrs
         sf = g["solid_fraction"][:] if "solid_fraction" in g else None
         return VoxelImage(
@@ -140,9 +138,7 @@ def load_grains(path: str | Path):
 
     path = Path(path)
     with h5py.File(path, "r") as f:
-        if "grains" not in f or f["grains"].attrs.get("format") != GRAINS_FORMAT:
-            raise ValueError(f"{path}: not a sedflow grains file (format {GRAINS_FORMAT})")
-        g = f["grains"]
+        g = artifact_group(f, path, "grains", GRAINS_FORMAT, "grains file")
         a = g.attrs
         seed = int(a["grains_seed"])
         return Grains(
