@@ -4,9 +4,9 @@
 # Flow on a 128 x 128 x ~80 plug at 4 voxels per median radius (mixture D: 2.4 voxels across the
 # radius of the smallest grains, ~10 across a median pore throat) with the exact grain surfaces
 # (interpolated bounce-back), and the same plug re-voxelised at 3 and 6 voxels per R50: k(h) is
-# extrapolated to h -> 0 and reported as k_inf +- uncertainty (docs/lbm.md). About 8 minutes on
-# 2 cores. tau = 0.6: with TRT the steady k does not depend on tau (measured: same k to 1e-6 at
-# 0.6 and 1.0 on this bed), and it takes 2.3x fewer steps than tau = 1.
+# extrapolated to h -> 0 and reported as k_inf +- uncertainty (docs/lbm.md). About 2 minutes on
+# 2 cores (docs/lbm.md, "Time to a converged permeability"). tau = 0.6: with TRT the steady k
+# does not depend on tau, and 0.6 takes the fewest steps on this bed (measured 0.6 / 0.7 / 0.8).
 name: mixtureD
 seed: 1
 grading:
@@ -24,8 +24,12 @@ voxels:
 flow:
   direction: z              # vertical; the plug is mirrored along z (not periodic)
   tau: 0.6
-  tol: 1.0e-6               # estimated remaining relative error of each run
+  tol: 1.0e-4               # estimated remaining relative error of each run (100x below the
+                            # extrapolation's uncertainty)
+  window: 50                # steps between convergence checks
   wall_scheme: interpolated # exact grain surfaces
   resolutions: [3, 4, 6]    # voxels per R50 of the ladder (4 is the image above)
+  # mirror: half            # default: the z mirror solved on the plug alone (symmetry planes)
+  # ladder_start: base      # default: rungs 3 and 6 start from the 4/R50 solution
 output:
   dir: runs/{name}

@@ -76,16 +76,16 @@ def image_walls(img, nodes, aa, dtype, seed=2):
 
 def bench_lbm(aa, n, dtype, steps, reps, walls):
     ff = np.zeros(19 * n, dtype=dtype)
-    cst, kp, km = K.make_constants(1.0, 1.0 / 0.875, (0.0, 0.0, 1e-6), dtype)
+    cst, km = K.make_constants(1.0, 1.0 / 0.875, (0.0, 0.0, 1e-6), dtype)
     wt = walls.kernel_tuple()
-    K.step_even(ff, n, cst, kp, km, wt)  # warm-up / JIT
-    K.step_odd(ff, aa, n, cst, kp, km, wt)
+    K.step_even(ff, n, cst, km, wt)  # warm-up / JIT
+    K.step_odd(ff, aa, n, cst, km, wt)
     times = []
     for _ in range(reps):
         t = time.perf_counter()
         for _ in range(steps // 2):
-            K.step_even(ff, n, cst, kp, km, wt)
-            K.step_odd(ff, aa, n, cst, kp, km, wt)
+            K.step_even(ff, n, cst, km, wt)
+            K.step_odd(ff, aa, n, cst, km, wt)
         times.append(time.perf_counter() - t)
     return steps * n / statistics.median(times) / 1e6
 

@@ -76,12 +76,13 @@ def _tau_minus(tau, Lambda):
     return 0.5 + Lambda / (tau - 0.5)
 
 
-def collide_dev(g, force, tau, tau_minus, u_frozen=None):
+def collide_dev(g, force, tau, tau_minus, u_frozen=None, stokes=True):
     """Post-collision deviation ``ft - w`` for pre-collision deviation ``g = f - w``.
 
     ``g``: (19, n) populations minus weights at n nodes.  ``u_frozen``: (3, n) velocity used in
     the quadratic equilibrium terms and in S+; ``None`` uses the node's own velocity (the full
-    nonlinear scheme).
+    nonlinear scheme).  ``stokes`` (the solver's scheme): the terms of second order in (u, F)
+    are dropped, the equilibrium is linear in u and S+ = 0.
     """
     F = np.asarray(force, dtype=np.float64)
     wp, wm = 1.0 / tau, 1.0 / tau_minus
@@ -95,6 +96,9 @@ def collide_dev(g, force, tau, tau_minus, u_frozen=None):
     cF = (_Cf @ F)[:, None]
     uF = (F[:, None] * uq).sum(axis=0)
     s_plus = wq * (9.0 * cuq * cF - 3.0 * uF)
+    if stokes:
+        e_dev = wq * (drho + 3.0 * cu)
+        s_plus = 0.0 * s_plus
     s_minus = 3.0 * wq * cF * np.ones_like(drho)
     g_p, g_m = 0.5 * (g + g[OPP]), 0.5 * (g - g[OPP])
     e_p, e_m = 0.5 * (e_dev + e_dev[OPP]), 0.5 * (e_dev - e_dev[OPP])
@@ -175,7 +179,8 @@ def _stream_matrix(solid, node_id, nf, links):
     return sp.csr_matrix((vals, (rows, cols)), shape=(_Q * nf, _Q * nf))
 
 
-def steady_state(solid, delta, force, tau=1.0, Lambda=3.0 / 16.0, picard=8, tol=1e-14):
+def steady_state(solid, delta, force, tau=1.0, Lambda=3.0 / 16.0, picard=8, tol=1e-14,
+                 stokes=True):
     """Exact discrete steady state (see the module docstring).
 
     ``solid``: (nx, ny, nz) bool.  ``delta``: dict ``(ix, iy, iz, d) -> wall fraction`` for
@@ -187,7 +192,8 @@ def steady_state(solid, delta, force, tau=1.0, Lambda=3.0 / 16.0, picard=8, tol=
     ``residual``, ``mass_defect``, and extras ``f_minus_w`` (f - w without the round-off of forming
     f, NaN at solid), ``residual_modulo_mass``, ``alpha`` (density drift
     per step), ``picard_iterations``, ``picard_change``, ``picard_converged``, ``n_fluid``,
-    ``nu``, ``tau_minus``.
+    ``nu``, ``tau_minus``.  ``stokes`` (default, the solver's scheme): linear equilibrium and no
+    S+ (one Picard iteration is exact); False: the full scheme with the terms of second order.
     """
     solid = np.asarray(solid, dtype=bool)
     if solid.ndim != 3:
@@ -222,7 +228,7 @@ def steady_state(solid, delta, force, tau=1.0, Lambda=3.0 / 16.0, picard=8, tol=
     uq = np.zeros((3, nf))
     change, n_iter, converged = np.inf, 0, False
     for n_iter in range(1, max(1, int(picard)) + 1):  # noqa: B007 (reported after the loop)
-        s = collide_dev(np.zeros((_Q, nf)), F, tau, taum, uq)
+        s = collide_dev(np.zeros((_Q, nf)), F, tau, taum, uq, stokes)
         x = solve(np.concatenate([P @ s.ravel(), [0.0]]))
         g = x[:n].reshape(_Q, nf)
         u = _Cf.T @ g + 0.5 * F[:, None]
@@ -238,7 +244,7 @@ def steady_state(solid, delta, force, tau=1.0, Lambda=3.0 / 16.0, picard=8, tol=
     g3 = np.full((_Q, *shape), np.nan)
     g3[:, fluid] = g
     gt3 = np.full((_Q, *shape), np.nan)
-    gt3[:, fluid] = collide_dev(g, F, tau, taum, None)
+    gt3[:, fluid] = collide_dev(g, F, tau, taum, None, stokes)
     res = (stream_dev(gt3, solid, links) - g3)[:, fluid]
     mass_defect = float(res.sum())
     a_est = mass_defect / nf if nf else 0.0

@@ -106,8 +106,9 @@ def test_channel_cli_delta_03():
 def test_sphere_cubic_symmetry():
     """6^3 periodic box, solid ball r = 1.7 at the box centre (2.5, 2.5, 2.5), CLI from ray hits.
 
-    Measured: k = 1.648845979... (tau = 1), mass_defect = -4.77e-11 at F = 1e-6 (second order in F:
-    a first-order term is forbidden by the reflection symmetry), residual 8.6e-14.
+    Measured: k = 1.648845984... (tau = 1); with the Stokes scheme the mass defect is round-off
+    (~1e-20: a first-order term is forbidden by the reflection symmetry); with the full scheme
+    (``stokes=False``) it is -4.77e-11 at F = 1e-6, second order in F.
     """
     solid, delta = _sphere(6, (2.5, 2.5, 2.5), 1.7)
     assert solid.sum() == 32
@@ -127,10 +128,12 @@ def test_sphere_cubic_symmetry():
     print(f"\nsphere k_x, k_y, k_z = {ks}, mass defects {defects}")
     assert min(ks) > 0
     assert (max(ks) - min(ks)) / ks[0] < 1e-10
-    # the mass defect scales as F^2 here (cached factorisation: cheap)
-    res2 = steady_state(solid, delta, (2 * FORCE, 0, 0), tau=1.0)
-    assert res2["mass_defect"] / defects[0] == pytest.approx(4.0, rel=1e-4)
-    assert res2["k"] == pytest.approx(ks[0], rel=1e-8)
+    assert np.abs(defects).max() < 1e-18
+    # full scheme: the mass defect scales as F^2 (cached factorisation: cheap)
+    full = [steady_state(solid, delta, (m * FORCE, 0, 0), tau=1.0, stokes=False)
+            for m in (1, 2)]
+    assert full[1]["mass_defect"] / full[0]["mass_defect"] == pytest.approx(4.0, rel=1e-4)
+    assert full[1]["k"] == pytest.approx(ks[0], rel=1e-8)
 
 
 def test_cli_mass_drift_is_exact():

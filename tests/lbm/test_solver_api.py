@@ -53,7 +53,10 @@ def test_mirror_default_on_z():
     a[:, 0, :] = 0
     r = permeability(a, 1.0, "z", tol=1e-9, progress=False, dtype="float64")
     assert r.boundary == ("periodic", "periodic", "mirror")
-    assert "mirrored" in r.boundary_note and r.n_pore == 2 * int(a.sum())
+    assert "mirrored" in r.boundary_note and "symmetry planes" in r.boundary_note
+    assert r.mirror == "half" and r.n_pore == int(a.sum())
+    rd = permeability(a, 1.0, "z", tol=1e-9, progress=False, dtype="float64", mirror="doubled")
+    assert rd.n_pore == 2 * int(a.sum()) and rd.k_lu == pytest.approx(r.k_lu, rel=1e-12)
     rp = permeability(a, 1.0, "z", boundary="periodic", tol=1e-9, progress=False,
                       dtype="float64")
     assert "periodic wrap" in rp.boundary_note

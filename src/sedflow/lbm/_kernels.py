@@ -34,13 +34,23 @@ stays race free and in place.  The bounce-back slot of a wall link therefore hol
 wall links of block ``b`` are ``wptr[b] <= l < wptr[b + 1]``, given by their offsets in the block
 buffer, ``wa[l] = q B + j`` (incoming population ``q`` of the block's node ``j``) and
 ``wb[l] = opp(q) B + j`` (uint16: no index arithmetic in the kernels), and the coefficient
-``wkappa[l]`` (storage precision): 8 bytes per link in float32.  The kernels take them as one
-tuple ``walls = (wptr, wa, wb, wkappa)``.  With deviations ``h = f - w`` the rule is
-unchanged because ``w_d = w_q``.
+``wkappa[l]`` (storage precision): 8 bytes per link in float32.  With deviations ``h = f - w``
+the rule is unchanged because ``w_d = w_q``.
+
+Symmetry planes (a mirrored axis solved on the image alone, :func:`sedflow.lbm.sparse.plane_links`):
+the address table already points a link that crosses a plane at its reflected partner; with the
+force along that axis the partner's deviation enters with the opposite sign.  Each such slot is
+written raw by one node and read by another, so the sign is applied on reading: in the even
+step by the slot's owner (offsets ``nown`` of block ``b``: ``nown_ptr[b] <= l < nown_ptr[b +
+1]``), in the odd step by the reader that gathers it (``nread``), before the wall correction.
+The kernels take everything as one tuple ``walls = (wptr, wa, wb, wkappa, nown_ptr, nown,
+nread_ptr, nread)`` (all empty: halfway bounce-back, no planes).
 
 Collision: two-relaxation-time with rates ``omega_plus`` (viscosity) and ``omega_minus``; BGK is
-``omega_minus == omega_plus``.  Forcing: Guo et al. (2002), split into symmetric and antisymmetric
-parts for TRT; velocity ``u = sum_q c_q f_q + F / 2`` (incompressible equilibrium, rho0 = 1).
+``omega_minus == omega_plus``.  Forcing: Guo et al. (2002), its first-order (antisymmetric) part;
+velocity ``u = sum_q c_q f_q + F / 2`` (incompressible equilibrium, rho0 = 1).
+The equilibrium and the source are linear in ``u`` (Stokes flow: no inertia): the steady k does
+not depend on the force, and a mirrored domain is exactly antisymmetric (symmetry planes).
 
 The collision loop is unrolled for the lattice order of :mod:`sedflow.lbm.lattice` and works on a
 block of ``B`` nodes copied to a thread-local buffer, so that LLVM sees constant strides and
@@ -72,107 +82,48 @@ _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 def make_constants(omega_plus: float, omega_minus: float, force, dtype) -> tuple:
-    """Return ``(cst, kp, km)`` arrays (``dtype``) consumed by the step kernels.
+    """Return ``(cst, km)`` arrays (``dtype``) consumed by the step kernels.
 
-    ``force`` is the body-force density (lattice units, 3 components).  ``kp[q]`` and ``km[q]`` are
-    the velocity-independent parts of the symmetric and antisymmetric Guo source for the first
-    population ``q`` of each opposite pair.
+    ``force`` is the body-force density (lattice units, 3 components).  ``km[q]`` is the Guo
+    source of population ``q``: ``(1 - omega_minus / 2) 3 w_q c_q . F``, antisymmetric (the
+    symmetric part of the source is second order in ``u F`` and dropped with the equilibrium's
+    ``u u`` terms: Stokes flow).
     """
     from .lattice import C, W
 
     f = np.asarray(force, dtype=np.float64)
     op, om = float(omega_plus), float(omega_minus)
-    w0, w1, w2 = W[0], W[1], W[7]
-    gp, gm = 1.0 - 0.5 * op, 1.0 - 0.5 * om
+    gm = 1.0 - 0.5 * om
     cst = np.array(
-        [
-            0.5 * op,
-            0.5 * om,
-            op,
-            0.5 * f[0],
-            0.5 * f[1],
-            0.5 * f[2],
-            f[0],
-            f[1],
-            f[2],
-            op * 4.5 * w1,
-            op * 4.5 * w2,
-            om * 3.0 * w1,
-            om * 3.0 * w2,
-            op * w0,
-            op * w1,
-            op * w2,
-            gp * 3.0 * w0,
-            gp * 3.0 * w1,
-            gp * 3.0 * w2,
-            1.5,
-        ],
+        [0.5 * op, 0.5 * om, op, 0.5 * f[0], 0.5 * f[1], 0.5 * f[2], om * 3.0 * W[1],
+         om * 3.0 * W[7], op * W[0], op * W[1], op * W[7]],
         dtype=dtype,
     )
-    cf = C @ f
-    kp = (gp * 9.0 * W * cf).astype(dtype)
-    km = (gm * 3.0 * W * cf).astype(dtype)
-    return cst, kp, km
+    km = (gm * 3.0 * W * (C @ f)).astype(dtype)
+    return cst, km
 
 
 @njit(cache=True, fastmath=_FM)
-def _collide_block(buf, m, cst, kp, km):  # pragma: no cover - compiled
-    """Collide ``m`` nodes held in ``buf`` (layout ``buf[q * B + j]``) and store them AA-swapped."""
+def _collide_block(buf, m, cst, km):  # pragma: no cover - compiled
+    """Collide ``m`` nodes held in ``buf`` (layout ``buf[q * B + j]``) and store them AA-swapped.
+
+    TRT with the linear (Stokes) equilibrium ``h_eq = w_q (drho + 3 c_q . u)``: the even part of
+    every opposite pair relaxes with ``omega_plus`` towards ``w_q drho``, the odd part with
+    ``omega_minus`` towards ``3 w_q c_q . u``, plus the Guo source ``km``.
+    """
     hp, hm, op = cst[0], cst[1], cst[2]
-    hfx, hfy, hfz, fx, fy, fz = cst[3], cst[4], cst[5], cst[6], cst[7], cst[8]
-    e1, e2, m1, m2 = cst[9], cst[10], cst[11], cst[12]
-    wp0, wp1, wp2, sp0, sp1, sp2, c15 = (
-        cst[13],
-        cst[14],
-        cst[15],
-        cst[16],
-        cst[17],
-        cst[18],
-        cst[19],
-    )
-    kp1, kp3, kp5, kp7, kp9, kp11, kp13, kp15, kp17 = (
-        kp[1],
-        kp[3],
-        kp[5],
-        kp[7],
-        kp[9],
-        kp[11],
-        kp[13],
-        kp[15],
-        kp[17],
-    )
+    hfx, hfy, hfz = cst[3], cst[4], cst[5]
+    m1, m2, wp0, wp1, wp2 = cst[6], cst[7], cst[8], cst[9], cst[10]
     km1, km3, km5, km7, km9, km11, km13, km15, km17 = (
-        km[1],
-        km[3],
-        km[5],
-        km[7],
-        km[9],
-        km[11],
-        km[13],
-        km[15],
-        km[17],
+        km[1], km[3], km[5], km[7], km[9], km[11], km[13], km[15], km[17],
     )
-    u0, u1, u2, u3, u4 = (
-        np.uint64(0 * B),
-        np.uint64(1 * B),
-        np.uint64(2 * B),
-        np.uint64(3 * B),
-        np.uint64(4 * B),
-    )
-    u5, u6, u7, u8, u9 = (
-        np.uint64(5 * B),
-        np.uint64(6 * B),
-        np.uint64(7 * B),
-        np.uint64(8 * B),
-        np.uint64(9 * B),
-    )
-    u10, u11, u12, u13, u14 = (
-        np.uint64(10 * B),
-        np.uint64(11 * B),
-        np.uint64(12 * B),
-        np.uint64(13 * B),
-        np.uint64(14 * B),
-    )
+    # buffer offsets as compile-time constants: constant strides let LLVM vectorise over nodes
+    u0, u1, u2, u3, u4 = (np.uint64(0), np.uint64(B), np.uint64(2 * B), np.uint64(3 * B),
+                          np.uint64(4 * B))
+    u5, u6, u7, u8, u9 = (np.uint64(5 * B), np.uint64(6 * B), np.uint64(7 * B), np.uint64(8 * B),
+                          np.uint64(9 * B))
+    u10, u11, u12, u13, u14 = (np.uint64(10 * B), np.uint64(11 * B), np.uint64(12 * B),
+                               np.uint64(13 * B), np.uint64(14 * B))
     u15, u16, u17, u18 = np.uint64(15 * B), np.uint64(16 * B), np.uint64(17 * B), np.uint64(18 * B)
     for j in range(m):
         jj = np.uint64(j)
@@ -195,80 +146,48 @@ def _collide_block(buf, m, cst, kp, km):  # pragma: no cover - compiled
         h16 = buf[u16 + jj]
         h17 = buf[u17 + jj]
         h18 = buf[u18 + jj]
-        drho = (
-            h0
-            + h1
-            + h2
-            + h3
-            + h4
-            + h5
-            + h6
-            + h7
-            + h8
-            + h9
-            + h10
-            + h11
-            + h12
-            + h13
-            + h14
-            + h15
-            + h16
-            + h17
-            + h18
-        )
+        drho = (h0 + h1 + h2 + h3 + h4 + h5 + h6 + h7 + h8 + h9 + h10 + h11 + h12 + h13 + h14
+                + h15 + h16 + h17 + h18)
         ux = (h1 + h7 + h9 + h11 + h13) - (h2 + h8 + h10 + h12 + h14) + hfx
         uy = (h3 + h7 + h10 + h15 + h17) - (h4 + h8 + h9 + h16 + h18) + hfy
         uz = (h5 + h11 + h14 + h15 + h18) - (h6 + h12 + h13 + h16 + h17) + hfz
-        usq = ux * ux + uy * uy + uz * uz
-        uf = ux * fx + uy * fy + uz * fz
-        base = drho - c15 * usq
-        a0 = wp0 * base - sp0 * uf
-        a1 = wp1 * base - sp1 * uf
-        a2 = wp2 * base - sp2 * uf
-        buf[u0 + jj] = h0 - op * h0 + a0
-        cu = ux
-        pp = hp * (h1 + h2) - a1 - e1 * cu * cu - kp1 * cu
-        mm = hm * (h1 - h2) - m1 * cu - km1
+        a1 = wp1 * drho
+        a2 = wp2 * drho
+        buf[u0 + jj] = h0 - op * h0 + wp0 * drho
+        pp = hp * (h1 + h2) - a1
+        mm = hm * (h1 - h2) - m1 * ux - km1
         buf[u1 + jj] = h2 - pp + mm
         buf[u2 + jj] = h1 - pp - mm
-        cu = uy
-        pp = hp * (h3 + h4) - a1 - e1 * cu * cu - kp3 * cu
-        mm = hm * (h3 - h4) - m1 * cu - km3
+        pp = hp * (h3 + h4) - a1
+        mm = hm * (h3 - h4) - m1 * uy - km3
         buf[u3 + jj] = h4 - pp + mm
         buf[u4 + jj] = h3 - pp - mm
-        cu = uz
-        pp = hp * (h5 + h6) - a1 - e1 * cu * cu - kp5 * cu
-        mm = hm * (h5 - h6) - m1 * cu - km5
+        pp = hp * (h5 + h6) - a1
+        mm = hm * (h5 - h6) - m1 * uz - km5
         buf[u5 + jj] = h6 - pp + mm
         buf[u6 + jj] = h5 - pp - mm
-        cu = ux + uy
-        pp = hp * (h7 + h8) - a2 - e2 * cu * cu - kp7 * cu
-        mm = hm * (h7 - h8) - m2 * cu - km7
+        pp = hp * (h7 + h8) - a2
+        mm = hm * (h7 - h8) - m2 * (ux + uy) - km7
         buf[u7 + jj] = h8 - pp + mm
         buf[u8 + jj] = h7 - pp - mm
-        cu = ux - uy
-        pp = hp * (h9 + h10) - a2 - e2 * cu * cu - kp9 * cu
-        mm = hm * (h9 - h10) - m2 * cu - km9
+        pp = hp * (h9 + h10) - a2
+        mm = hm * (h9 - h10) - m2 * (ux - uy) - km9
         buf[u9 + jj] = h10 - pp + mm
         buf[u10 + jj] = h9 - pp - mm
-        cu = ux + uz
-        pp = hp * (h11 + h12) - a2 - e2 * cu * cu - kp11 * cu
-        mm = hm * (h11 - h12) - m2 * cu - km11
+        pp = hp * (h11 + h12) - a2
+        mm = hm * (h11 - h12) - m2 * (ux + uz) - km11
         buf[u11 + jj] = h12 - pp + mm
         buf[u12 + jj] = h11 - pp - mm
-        cu = ux - uz
-        pp = hp * (h13 + h14) - a2 - e2 * cu * cu - kp13 * cu
-        mm = hm * (h13 - h14) - m2 * cu - km13
+        pp = hp * (h13 + h14) - a2
+        mm = hm * (h13 - h14) - m2 * (ux - uz) - km13
         buf[u13 + jj] = h14 - pp + mm
         buf[u14 + jj] = h13 - pp - mm
-        cu = uy + uz
-        pp = hp * (h15 + h16) - a2 - e2 * cu * cu - kp15 * cu
-        mm = hm * (h15 - h16) - m2 * cu - km15
+        pp = hp * (h15 + h16) - a2
+        mm = hm * (h15 - h16) - m2 * (uy + uz) - km15
         buf[u15 + jj] = h16 - pp + mm
         buf[u16 + jj] = h15 - pp - mm
-        cu = uy - uz
-        pp = hp * (h17 + h18) - a2 - e2 * cu * cu - kp17 * cu
-        mm = hm * (h17 - h18) - m2 * cu - km17
+        pp = hp * (h17 + h18) - a2
+        mm = hm * (h17 - h18) - m2 * (uy - uz) - km17
         buf[u17 + jj] = h18 - pp + mm
         buf[u18 + jj] = h17 - pp - mm
 
@@ -297,8 +216,15 @@ def _walls_post(buf, b, walls):  # pragma: no cover - compiled
         buf[wa[t]] -= wkappa[t] * buf[wb[t]]
 
 
+@njit(cache=True, inline="always")
+def _negate(buf, b, ptr, off):  # pragma: no cover - compiled
+    """Reverse the sign of the buffered populations at offsets ``off[ptr[b]:ptr[b + 1]]``."""
+    for t in range(ptr[b], ptr[b + 1]):
+        buf[off[t]] = -buf[off[t]]
+
+
 @njit(cache=True, parallel=True, fastmath=_FM)
-def step_even(ff, n, cst, kp, km, walls):  # pragma: no cover - compiled
+def step_even(ff, n, cst, km, walls):  # pragma: no cover - compiled
     """AA even step: local collision, post-collision populations stored in opposite slots."""
     nblk = (n + B - 1) // B
     for b in prange(nblk):
@@ -310,8 +236,9 @@ def step_even(ff, n, cst, kp, km, walls):  # pragma: no cover - compiled
             o = np.uint64(q * B)
             for j in range(m):
                 buf[o + np.uint64(j)] = ff[s + np.uint64(j)]
+        _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
-        _collide_block(buf, m, cst, kp, km)
+        _collide_block(buf, m, cst, km)
         _walls_post(buf, b, walls)
         for q in range(19):
             s = np.uint64(q * n + i0)
@@ -334,7 +261,7 @@ def _gather(ff, aa, n, i0, m, buf):  # pragma: no cover - compiled
 
 
 @njit(cache=True, parallel=True, fastmath=_FM)
-def step_odd(ff, aa, n, cst, kp, km, walls):  # pragma: no cover - compiled
+def step_odd(ff, aa, n, cst, km, walls):  # pragma: no cover - compiled
     """AA odd step: gather through the unsigned ``aa`` addresses, collide, scatter back."""
     nblk = (n + B - 1) // B
     for b in prange(nblk):
@@ -342,8 +269,9 @@ def step_odd(ff, aa, n, cst, kp, km, walls):  # pragma: no cover - compiled
         m = min(B, n - i0)
         buf = np.empty(19 * B, dtype=ff.dtype)
         _gather(ff, aa, n, i0, m, buf)
+        _negate(buf, b, walls[6], walls[7])
         _walls_pre(buf, b, walls)
-        _collide_block(buf, m, cst, kp, km)
+        _collide_block(buf, m, cst, km)
         _walls_post(buf, b, walls)
         u0 = np.uint64(i0)
         for j in range(m):
@@ -408,10 +336,12 @@ def velocity_stats(ff, aa, n, hfx, hfy, hfz, swapped, walls):  # pragma: no cove
         buf = np.empty(19 * B)
         if swapped:
             _gather(ff, aa, n, i0, m, buf)
+            _negate(buf, b, walls[6], walls[7])
         else:
             for q in range(19):
                 for j in range(m):
                     buf[q * B + j] = ff[q * n + i0 + j]
+            _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
         _block_moments(buf, m, hfx, hfy, hfz, part[b])
     out = np.zeros(5)
@@ -429,7 +359,8 @@ def velocity_stats(ff, aa, n, hfx, hfy, hfz, swapped, walls):  # pragma: no cove
 def shift_mass(ff, n, w, s, walls):  # pragma: no cover - compiled
     """Lower every population by ``s w_q`` (natural layout): a uniform density shift, invisible to
     the velocity with the incompressible equilibrium, that removes the mass drift of interpolated
-    walls.  The bounce-back slot of a wall link holds ``P = f_q - kappa f_d``, so it is lowered
+    walls (not used with sign-reversing symmetry planes, which fix the density level).  The
+    bounce-back slot of a wall link holds ``P = f_q - kappa f_d``, so it is lowered
     by ``s w_q (1 - kappa)`` to keep the shift uniform."""
     for q in range(19):
         d = w[q] * s
@@ -456,6 +387,7 @@ def velocity_field(ff, n, hfx, hfy, hfz, nodes, out, walls):  # pragma: no cover
         for q in range(19):
             for j in range(m):
                 buf[q * B + j] = ff[q * n + i0 + j]
+        _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
         for j in range(m):
             _, ux, uy, uz = _buf_moments(buf, j)

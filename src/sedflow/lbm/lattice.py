@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Q", "C", "W", "OPP", "CS2", "velocities", "weights", "opposite"]
+__all__ = ["Q", "C", "W", "OPP", "REFL", "CS2", "velocities", "weights", "opposite", "reflections"]
 
 
 def velocities() -> np.ndarray:
@@ -41,10 +41,23 @@ def opposite(c: np.ndarray) -> np.ndarray:
     return opp
 
 
+def reflections(c: np.ndarray) -> np.ndarray:
+    """Return ``refl`` (3, 19) int64: ``c[refl[a, q]]`` is ``c[q]`` with component ``a`` negated
+    (the velocity seen in a mirror normal to axis ``a``)."""
+    out = np.empty((3, len(c)), dtype=np.int64)
+    for a in range(3):
+        for q, v in enumerate(c):
+            m = v.copy()
+            m[a] = -m[a]
+            out[a, q] = int(np.flatnonzero((c == m).all(axis=1))[0])
+    return out
+
+
 C = velocities()
 Q = len(C)
 W = weights(C)
 OPP = opposite(C)
+REFL = reflections(C)
 CS2 = 1.0 / 3.0  # lattice speed of sound squared
-for _a in (C, W, OPP):
+for _a in (C, W, OPP, REFL):
     _a.setflags(write=False)

@@ -9,6 +9,10 @@ nodes of percolating clusters only).
 A link keeps the interpolation when its second fluid node (one lattice vector away from the wall)
 exists; otherwise it falls back to halfway bounce-back (``kappa = 0``), counted in the result.
 Links into pore voxels removed by the percolation filter have no wall fraction and fall back too.
+
+The same record carries the links that cross a symmetry plane (a mirrored axis solved on the
+image alone, :func:`sedflow.lbm.sparse.plane_links`) and turns them, per force direction, into
+the sign-reversal offsets of the kernels.
 """
 
 from __future__ import annotations
@@ -18,26 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._kernels import B
-from .lattice import OPP, C, Q
+from .lattice import OPP, REFL, Q
 
-__all__ = ["DomainWalls", "domain_walls", "cli_kappa", "reflect_table"]
+__all__ = ["DomainWalls", "domain_walls", "cli_kappa"]
 
 
 def cli_kappa(q: np.ndarray) -> np.ndarray:
     """Central linear interpolation coefficient ``(1 - 2 q) / (1 + 2 q)`` (Ginzburg et al. 2008)."""
     q = np.asarray(q, dtype=np.float64)
     return (1.0 - 2.0 * q) / (1.0 + 2.0 * q)
-
-
-def reflect_table() -> np.ndarray:
-    """(3, 19) int64: index of ``c_q`` with component ``a`` negated (mirror along axis ``a``)."""
-    out = np.empty((3, Q), dtype=np.int64)
-    for a in range(3):
-        for q in range(Q):
-            v = C[q].copy()
-            v[a] = -v[a]
-            out[a, q] = int(np.flatnonzero((C == v).all(axis=1))[0])
-    return out
 
 
 @dataclass(frozen=True)
@@ -52,10 +45,32 @@ class DomainWalls:
     n_interpolated: int
     n_fallback_no_second_node: int
     n_fallback_no_distance: int
+    planes: np.ndarray | None = None  # (P, 3) int64 rows (i, q, mask) of plane-crossing links
+    aa: np.ndarray | None = None  # the address table (to find the owners of the plane slots)
 
-    def kernel_tuple(self) -> tuple:
-        """The ``walls`` argument of the step kernels."""
-        return (self.wptr, self.wa, self.wb, self.wkappa)
+    def kernel_tuple(self, flow_axis: int | None = None) -> tuple:
+        """The ``walls`` argument of the step kernels for a force along ``flow_axis`` (0, 1, 2):
+        the sign-reversing plane links are those crossing an odd number of planes normal to the
+        force (:func:`sedflow.lbm.sparse.plane_links`)."""
+        nblk = len(self.wptr) - 1
+        none = np.zeros(0, np.int64)
+        own_slot, own_node, read_slot, read_node = none, none, none, none
+        if self.planes is not None and len(self.planes) and flow_axis is not None:
+            rev = (self.planes[:, 2] >> int(flow_axis)) & 1 == 1
+            read_node, read_slot = self.planes[rev, 0], self.planes[rev, 1]
+            n = self.aa.shape[1]
+            entry = self.aa[read_slot - 1, read_node].astype(np.int64)
+            own_slot, own_node = entry // n, entry % n
+        return (self.wptr, self.wa, self.wb, self.wkappa,
+                *_block_offsets(own_slot, own_node, nblk),
+                *_block_offsets(read_slot, read_node, nblk))
+
+    def reverses_sign(self, flow_axis: int) -> bool:
+        """True when some plane link reverses sign for this force direction (mass not conserved:
+        the planes fix the density level)."""
+        if self.planes is None or not len(self.planes):
+            return False
+        return bool(np.any((self.planes[:, 2] >> int(flow_axis)) & 1))
 
     @property
     def n_fallback(self) -> int:
@@ -71,12 +86,28 @@ class DomainWalls:
         }
 
 
-def _is_bounce_back(aa: np.ndarray, n: int, q: np.ndarray, i: np.ndarray) -> np.ndarray:
-    """True where incoming ``q`` of node ``i`` comes off a wall (AA entry ``q * n + i``)."""
-    return aa[q - 1, i].astype(np.int64) == q.astype(np.int64) * n + i
+def _block_offsets(slot: np.ndarray, node: np.ndarray, nblk: int) -> tuple:
+    """(ptr, offsets): buffer offsets ``slot B + node % B`` (uint16) grouped by block."""
+    order = np.argsort(node, kind="stable")
+    slot, node = slot[order], node[order]
+    ptr = np.searchsorted(node, np.arange(nblk + 1) * B).astype(np.int64)
+    return ptr, (slot * B + node % B).astype(np.uint16)
 
 
-def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype) -> DomainWalls:
+def _is_bounce_back(aa: np.ndarray, n: int, q: np.ndarray, i: np.ndarray,
+                    plane_keys: np.ndarray) -> np.ndarray:
+    """True where incoming ``q`` of node ``i`` comes off a wall: AA entry ``q * n + i`` (the
+    node's own slot) and not a link normal to a symmetry plane (whose partner is also the node's
+    own slot; ``plane_keys`` = ``q * n + i`` of the plane links, sorted)."""
+    key = q.astype(np.int64) * n + i
+    own = aa[q - 1, i].astype(np.int64) == key
+    if len(plane_keys):
+        own &= ~np.isin(key, plane_keys, assume_unique=False)
+    return own
+
+
+def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
+                 planes=None) -> DomainWalls:
     """Map the image's wall fractions onto the solver's domain.
 
     Parameters
@@ -88,33 +119,42 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype) -
     nodes : (n,) flat domain indices of the pore nodes
     aa : (18, n) AA address table
     dtype : storage precision of the coefficients
+    planes : (P, 3) int64 or None
+        Links across symmetry planes (:func:`sedflow.lbm.sparse.plane_links`); a mirrored axis
+        whose domain is not doubled is solved between such planes.
     """
     n = len(nodes)
     nblk = (n + B - 1) // B
-    # every bounce-back link of the domain
+    planes = np.zeros((0, 3), np.int64) if planes is None else np.asarray(planes, np.int64)
+    plane_keys = np.sort(planes[:, 1] * n + planes[:, 0])
+    # every bounce-back link of the domain (own-slot entries that are not plane normals)
     n_bb = 0
     for q in range(1, Q):
         n_bb += int(np.count_nonzero(aa[q - 1].astype(np.int64) == q * n + np.arange(n)))
+    if len(planes):
+        normal = aa[planes[:, 1] - 1, planes[:, 0]].astype(np.int64) == (
+            planes[:, 1] * n + planes[:, 0])
+        n_bb -= int(np.count_nonzero(normal))
+    extra = dict(planes=planes, aa=aa)
     if walls is None or len(walls.node) == 0:
         empty = (np.zeros(nblk + 1, np.int64), np.zeros(0, np.uint16), np.zeros(0, np.uint16),
                  np.zeros(0, dtype))
-        return DomainWalls(*empty, n_bb, 0, 0, 0 if walls is None else n_bb)
+        return DomainWalls(*empty, n_bb, 0, 0, 0 if walls is None else n_bb, **extra)
     nx, ny, nz = image_shape
     idx = np.stack(np.unravel_index(np.asarray(walls.node, np.int64), tuple(image_shape)))
     d = np.asarray(walls.direction, np.int64)
     q = np.asarray(walls.q, np.float64)
     if np.any((d < 1) | (d >= Q)) or np.any(~(q > 0) | (q > 1)):
         raise ValueError("walls: directions must be 1..18 and q in (0, 1]")
-    # the copies of the image in the domain: 2 per mirrored axis
-    refl = reflect_table()
+    # the copies of the image in the domain: 2 per mirrored axis that is doubled
     copies = [(idx, d)]
     for a, kind in enumerate(boundary):
-        if kind == "mirror":
+        if kind == "mirror" and domain_shape[a] == 2 * image_shape[a]:
             new = []
             for ci, cd in copies:
                 m = ci.copy()
                 m[a] = 2 * image_shape[a] - 1 - m[a]
-                new.append((m, refl[a, cd]))
+                new.append((m, REFL[a, cd]))
             copies += new
     index_map = np.full(int(np.prod(domain_shape)), -1, dtype=np.int64)
     index_map[nodes] = np.arange(n)
@@ -130,12 +170,13 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype) -
     dwall = np.concatenate(dd)
     qw = np.concatenate(qq)
     qin = OPP[dwall]  # the population that comes off the wall
-    if not np.all(_is_bounce_back(aa, n, qin, i)):
-        bad = int(np.count_nonzero(~_is_bounce_back(aa, n, qin, i)))
+    bounced = _is_bounce_back(aa, n, qin, i, plane_keys)
+    if not np.all(bounced):
+        bad = int(np.count_nonzero(~bounced))
         raise ValueError(f"walls: {bad} wall links end in a pore node of the domain: the wall "
                          "fractions were computed for another image or face treatment")
     # the second fluid node x_i - c_d must exist (its population d streams into i)
-    second = ~_is_bounce_back(aa, n, dwall, i)
+    second = ~_is_bounce_back(aa, n, dwall, i, plane_keys)
     n_no_second = int(np.count_nonzero(~second))
     i, qin, qw = i[second], qin[second], qw[second]
     order = np.lexsort((qin, i))
@@ -152,5 +193,6 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype) -
         n_interpolated=int(len(i)),
         n_fallback_no_second_node=n_no_second,
         n_fallback_no_distance=n_bb - int(len(i)) - n_no_second,
+        **extra,
     )
 

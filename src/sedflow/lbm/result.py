@@ -34,6 +34,7 @@ class FlowResult:
     when the run stopped (per direction, :mod:`sedflow.lbm.convergence`).  ``wall_scheme`` is
     ``"halfway"`` or ``"interpolated"``; ``links`` counts the boundary links, the interpolated
     ones and the fallbacks to halfway bounce-back (no second fluid node, no wall distance).
+    ``mirror`` says how mirrored axes were solved (``"half"``: between symmetry planes).
     """
 
     direction: str
@@ -63,6 +64,7 @@ class FlowResult:
     boundary: tuple
     boundary_note: str
     wall_scheme: str = "halfway"
+    mirror: str = "doubled"
     links: dict = field(default_factory=dict)
     convergence_error: tuple = ()
     velocity: np.ndarray | None = field(default=None, repr=False)

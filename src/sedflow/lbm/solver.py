@@ -142,6 +142,9 @@ def permeability(
     boundary=None,
     force: float | None = None,
     walls=None,
+    mirror: str = "half",
+    initial_velocity=None,
+    initial_k: float | None = None,
     progress: bool = True,
     return_velocity: bool = False,
     checkpoint=None,
@@ -187,6 +190,21 @@ def permeability(
         bounce-back (central linear interpolation, :mod:`sedflow.lbm._kernels`); links without
         a second fluid node or without a fraction fall back to halfway bounce-back (counted in
         ``FlowResult.links``).  None: halfway bounce-back everywhere.
+    mirror : {"half", "doubled"}
+        How a ``"mirror"`` axis is solved.  ``"doubled"`` stores the image and its mirror copy
+        (twice the nodes).  ``"half"`` (default) solves the same doubled, periodic problem on
+        the image alone: by symmetry its two faces are planes across which every population is
+        its mirror partner, with the sign of its deviation reversed when the force is along the
+        mirrored axis (a pressure plane) and unchanged otherwise (free slip); same k and
+        velocity on the sample to round-off (tested), half the memory and work.
+    initial_velocity : (3, nx, ny, nz) array or None
+        Start from the Stokes equilibrium of this velocity field (sample grid, any scale, e.g.
+        a coarser rung's solution resampled) instead of from rest; it is scaled so that its
+        superficial velocity along ``direction`` is the Darcy value of ``initial_k``.  The
+        steady state, hence k, does not depend on the start; fewer steps are needed when the
+        guess is close.  One direction only (not ``"xyz"``).
+    initial_k : float
+        Permeability guess (m^2) that sets the scale of ``initial_velocity`` (required with it).
     progress : bool
         Show a tqdm bar with the error estimate and MLUPS.
     return_velocity : bool
@@ -230,6 +248,8 @@ def permeability(
     if force is not None:
         force = _check_positive("force", force)
     bnd = _normalise_boundary(boundary)
+    _check_choice("mirror", mirror, sparse.MIRROR_MODES)
+    _check_initial(initial_velocity, initial_k, a.shape, direction)
     _check_walls(walls, a.shape, bnd)
     axes = [0, 1, 2] if direction == "xyz" else ["xyz".index(direction)]
     for ax in axes:
@@ -241,7 +261,8 @@ def permeability(
 
     nu = (tau - 0.5) / 3.0
     tau_minus = 0.5 + magic / (tau - 0.5) if collision == "trt" else tau
-    factor = 2 ** sum(b == "mirror" for b in bnd)
+    symmetric = tuple(b == "mirror" and mirror == "half" for b in bnd)
+    factor = 2 ** sum(b == "mirror" and mirror == "doubled" for b in bnd)
     n_sample = a.size * factor
     porosity = float(a.mean()) if a.size else 0.0
     _check_memory(a, bnd, factor, dtype, return_velocity)
@@ -256,6 +277,7 @@ def permeability(
         dtype=dtype,
         nu=nu,
         boundary=bnd,
+        mirror=mirror,
         wall_scheme="halfway" if walls is None else "interpolated",
     )
 
@@ -274,7 +296,7 @@ def permeability(
             boundary_note="not run", **common,
         )
 
-    domain, note = sparse.prepare_domain(keep.astype(np.uint8), bnd)
+    domain, note = sparse.prepare_domain(keep.astype(np.uint8), bnd, mirror)
     del keep
     if domain.all():
         raise ValueError(
@@ -284,16 +306,20 @@ def permeability(
     nodes = sparse.pore_nodes(domain)
     n = len(nodes)
     d_h = 4.0 * n / sparse.interface_faces(domain)
-    g = _body_force(domain, nu, force)
-    aa = sparse.aa_addresses(domain, nodes)
+    g = _body_force(domain, nu, force, symmetric)
+    aa = sparse.aa_addresses(domain, nodes, symmetric)
+    planes = sparse.plane_links(domain, nodes, symmetric)
     shape = domain.shape
     del domain
-    dwalls = domain_walls(walls, a.shape, bnd, shape, nodes, aa, dtype)
+    dwalls = domain_walls(walls, a.shape, bnd, shape, nodes, aa, dtype, planes)
     prob = Problem(aa, n, n_sample, nu, tau, tau_minus, dtype, dwalls, tol, window, max_steps,
                     progress)
+    if initial_velocity is not None:
+        prob.initial = _initial_start(initial_velocity, initial_k, voxel_size, g, nodes, shape,
+                                      a.shape, bnd, axes[0], prob)
 
     params = (direction, tau, collision, magic, dtype, g, bnd, tol, window,
-              _walls_digest(dwalls))
+              _walls_digest(dwalls), mirror, _initial_digest(prob.initial))
     fp = fingerprint(nodes, shape, params)
     state = load_checkpoint(checkpoint, fp)
     out = dict(steps=[], res=[], conv=[], ma=[], re=[], err=[])
@@ -380,6 +406,41 @@ def _check_walls(walls, shape, bnd) -> None:
                          f"boundary={tuple(bnd)!r}; recompute them for this face treatment")
 
 
+def _check_initial(field, k, shape, direction) -> None:
+    if field is None:
+        if k is not None:
+            raise ValueError("initial_k is given without initial_velocity")
+        return
+    if direction == "xyz":
+        raise ValueError("initial_velocity starts one force direction; use direction='x', 'y' "
+                         "or 'z'")
+    f = np.asarray(field)
+    if f.shape != (3, *shape):
+        raise ValueError(f"initial_velocity has shape {f.shape}, expected {(3, *shape)} (3 "
+                         "components on the sample grid)")
+    _check_positive("initial_k", k)
+
+
+def _initial_start(field, k_m2, voxel_size, g, nodes, shape, sample_shape, bnd, ax, prob):
+    """Node velocities (3, n) float32 of the start: the field scaled to the Darcy velocity of
+    ``k_m2`` (superficial, lattice units ``U = k g / nu``)."""
+    from .initial import node_velocity
+
+    u = node_velocity(field, nodes, shape, sample_shape, bnd, ax)
+    mean = float(u[ax].sum()) / prob.n_sample
+    if not (math.isfinite(mean) and mean > 0):
+        raise ValueError(f"initial_velocity has a superficial mean {mean:.3g} along the force; "
+                         "it must be positive (a flow in the force direction)")
+    target = k_m2 / voxel_size**2 * g / prob.nu
+    return (u * (target / mean)).astype(np.float32)
+
+
+def _initial_digest(u) -> str:
+    import hashlib
+
+    return "rest" if u is None else hashlib.sha1(np.ascontiguousarray(u).tobytes()).hexdigest()
+
+
 def _walls_digest(dw: DomainWalls) -> str:
     import hashlib
 
@@ -423,8 +484,8 @@ def _percolation(a, axes, bnd):
     return keep, perc, connected, reason
 
 
-def _body_force(domain, nu, force) -> float:
-    radius = max(sparse.inscribed_radius_bound(domain), 0.5)
+def _body_force(domain, nu, force, symmetric) -> float:
+    radius = max(sparse.inscribed_radius_bound(domain, symmetric), 0.5)
     cs = math.sqrt(CS2)
     if force is None:
         return min(0.01 * cs * 2.0 * nu / radius**2, 0.01 * nu**2 / radius**3)
@@ -458,7 +519,8 @@ def _warn(converged, out, tol, re_max, ma_max) -> None:
 
 def _velocity_on_sample(ff, prob, fvec, nodes, shape, sample_shape) -> np.ndarray:
     out = np.zeros((3, int(np.prod(shape))), dtype=np.float32)
+    ax = int(np.flatnonzero(fvec)[0])
     K.velocity_field(ff, prob.n, 0.5 * fvec[0], 0.5 * fvec[1], 0.5 * fvec[2], nodes, out,
-                     prob.walls.kernel_tuple())
+                     prob.walls.kernel_tuple(ax))
     out = out.reshape((3, *shape))[:, : sample_shape[0], : sample_shape[1], : sample_shape[2]]
     return np.ascontiguousarray(out)

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._labels import merge_periodic
-from .lattice import OPP, C, Q
+from .lattice import OPP, REFL, C, Q
 
 __all__ = [
     "BOUNDARIES",
@@ -21,6 +21,8 @@ __all__ = [
     "pore_nodes",
     "pull_table",
     "aa_addresses",
+    "plane_links",
+    "MIRROR_MODES",
     "percolating_mask",
     "interface_faces",
     "inscribed_radius_bound",
@@ -28,22 +30,37 @@ __all__ = [
 
 #: allowed per-axis domain treatments
 BOUNDARIES = ("periodic", "mirror", "walls")
+#: how a mirrored axis is solved: on the image alone between symmetry planes, or doubled
+MIRROR_MODES = ("half", "doubled")
 AXES = "xyz"
 
 
-def prepare_domain(alpha: np.ndarray, boundary: tuple[str, str, str]) -> tuple[np.ndarray, str]:
+def prepare_domain(
+    alpha: np.ndarray, boundary: tuple[str, str, str], mirror: str = "doubled"
+) -> tuple[np.ndarray, str]:
     """Return the simulation domain (uint8, C order) and a sentence describing the treatment.
 
     ``boundary[a]`` is ``"periodic"`` (the image wraps onto itself along axis ``a``), ``"mirror"``
-    (the image is concatenated with its mirror image along ``a``, doubling that axis, so the
-    periodic domain has no jump at the wrap) or ``"walls"`` (one grain layer is appended along
-    ``a``, so the sample is closed by solid walls at both ends of that axis).
+    (the image followed by its mirror image along ``a``, made periodic, so that the domain has no
+    jump at the wrap) or ``"walls"`` (one grain layer is appended along ``a``, so the sample is
+    closed by solid walls at both ends of that axis).  ``mirror="doubled"`` stores the mirrored
+    copy (the axis doubles); ``mirror="half"`` keeps the image only: the two faces normal to
+    ``a`` are then symmetry planes of the doubled domain, handled by the address table
+    (:func:`aa_addresses` with ``symmetric``) and :func:`plane_links`, for the same flow in half
+    the nodes.
     """
+    if mirror not in MIRROR_MODES:
+        raise ValueError(f"mirror={mirror!r} is not one of {MIRROR_MODES}")
     dom = np.ascontiguousarray(alpha, dtype=np.uint8)
     notes = []
     for a, kind in enumerate(boundary):
         if kind == "periodic":
             notes.append(f"{AXES[a]}: periodic wrap of the image")
+        elif kind == "mirror" and mirror == "half":
+            notes.append(
+                f"{AXES[a]}: image mirrored and made periodic, solved on the image alone "
+                "(both faces are symmetry planes of the doubled domain)"
+            )
         elif kind == "mirror":
             dom = np.concatenate([dom, np.flip(dom, axis=a)], axis=a)
             notes.append(
@@ -67,8 +84,26 @@ def pore_nodes(domain: np.ndarray) -> np.ndarray:
     return idx
 
 
+@njit(cache=True, inline="always")
+def _upstream(ix, iy, iz, q, nx, ny, nz, cvec, sym, refl):  # pragma: no cover - compiled
+    """Upstream voxel of population ``q`` entering ``(ix, iy, iz)``: periodic wrap, or, across a
+    symmetry plane (``sym[a]``), the mirror voxel's image, which is the node's own coordinate on
+    that axis, with the population reflected on that axis.  Returns (jx, jy, jz, q', crossed
+    axes as a bit mask)."""
+    jx, jy, jz = ix - cvec[q, 0], iy - cvec[q, 1], iz - cvec[q, 2]
+    qq, mask = q, 0
+    if sym[0] and (jx < 0 or jx >= nx):
+        jx, qq, mask = ix, refl[0, qq], mask | 1
+    if sym[1] and (jy < 0 or jy >= ny):
+        jy, qq, mask = iy, refl[1, qq], mask | 2
+    if sym[2] and (jz < 0 or jz >= nz):
+        jz, qq, mask = iz, refl[2, qq], mask | 4
+    return jx % nx, jy % ny, jz % nz, qq, mask
+
+
 @njit(cache=True, parallel=True)
-def _build_table(index_map, nodes, nx, ny, nz, cvec, opp, q0, aa, out):  # pragma: no cover
+def _build_table(index_map, nodes, nx, ny, nz, cvec, opp, q0, aa, sym, refl,
+                 out):  # pragma: no cover - compiled
     n = nodes.shape[0]
     nyz = ny * nz
     for i in prange(n):
@@ -77,12 +112,10 @@ def _build_table(index_map, nodes, nx, ny, nz, cvec, opp, q0, aa, out):  # pragm
         iy = (k // nz) % ny
         iz = k % nz
         for q in range(q0, 19):
-            jx = (ix - cvec[q, 0]) % nx
-            jy = (iy - cvec[q, 1]) % ny
-            jz = (iz - cvec[q, 2]) % nz
+            jx, jy, jz, qq, _ = _upstream(ix, iy, iz, q, nx, ny, nz, cvec, sym, refl)
             j = index_map[(jx * ny + jy) * nz + jz]
             if j >= 0:
-                slot = opp[q] if aa else q
+                slot = opp[qq] if aa else qq
                 node = j
             else:
                 slot = q if aa else opp[q]
@@ -90,31 +123,67 @@ def _build_table(index_map, nodes, nx, ny, nz, cvec, opp, q0, aa, out):  # pragm
             out[q - q0, i] = slot * n + node
 
 
-def _table(domain: np.ndarray, nodes: np.ndarray, aa: bool) -> np.ndarray:
+@njit(cache=True)
+def _plane_links(index_map, nodes, cand, nx, ny, nz, cvec, sym, refl, out):  # pragma: no cover
+    nyz = ny * nz
+    m = 0
+    for c in range(cand.shape[0]):
+        i = cand[c]
+        k = nodes[i]
+        ix = k // nyz
+        iy = (k // nz) % ny
+        iz = k % nz
+        for q in range(1, 19):
+            jx, jy, jz, _, mask = _upstream(ix, iy, iz, q, nx, ny, nz, cvec, sym, refl)
+            if mask and index_map[(jx * ny + jy) * nz + jz] >= 0:
+                out[m, 0] = i
+                out[m, 1] = q
+                out[m, 2] = mask
+                m += 1
+    return m
+
+
+def _index_map(domain: np.ndarray, nodes: np.ndarray, itype) -> np.ndarray:
+    index_map = np.full(domain.size, -1, dtype=itype)
+    index_map[nodes] = np.arange(len(nodes), dtype=itype)
+    return index_map
+
+
+def _symmetric(symmetric) -> np.ndarray:
+    sym = np.zeros(3, dtype=np.int64)
+    if symmetric is not None:
+        sym[:] = [bool(v) for v in symmetric]
+    return sym
+
+
+def _table(domain: np.ndarray, nodes: np.ndarray, aa: bool, symmetric) -> np.ndarray:
     n = len(nodes)
     itype = np.int32 if Q * n < 2**31 else np.int64
-    index_map = np.full(domain.size, -1, dtype=itype)
-    index_map[nodes] = np.arange(n, dtype=itype)
+    index_map = _index_map(domain, nodes, itype)
     q0 = 1 if aa else 0
     # the AA table is unsigned so that Numba indexes it without negative-index wraparound code
     out = np.empty((Q - q0, n), dtype=np.dtype(itype).str.replace("i", "u") if aa else itype)
     nx, ny, nz = domain.shape
-    _build_table(index_map, nodes, nx, ny, nz, C, OPP, q0, aa, out)
+    _build_table(index_map, nodes, nx, ny, nz, C, OPP, q0, aa, _symmetric(symmetric), REFL,
+                 out)
     return out
 
 
-def pull_table(domain: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+def pull_table(domain: np.ndarray, nodes: np.ndarray, symmetric=None) -> np.ndarray:
     """Pull table of shape (19, n): flat address ``s * n + j`` of the population that streams into
     population ``q`` of node ``i``.
 
     For a fluid upstream node ``j`` (at ``x_i - c_q``, periodic wrap on every axis of ``domain``)
     the entry is ``q * n + j``; for a link into a grain voxel it is ``opp(q) * n + i``, the node's
-    own opposite population (halfway bounce-back).  int32 while ``19 n < 2**31``, else int64.
+    own opposite population (halfway bounce-back).  Along an axis ``a`` with ``symmetric[a]``
+    the faces are symmetry planes: an upstream position beyond a face is replaced by its mirror
+    image and ``q`` by its reflection (the sign of the population, when the flow is along ``a``,
+    is given by :func:`plane_links`).  int32 while ``19 n < 2**31``, else int64.
     """
-    return _table(domain, nodes, aa=False)
+    return _table(domain, nodes, False, symmetric)
 
 
-def aa_addresses(domain: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+def aa_addresses(domain: np.ndarray, nodes: np.ndarray, symmetric=None) -> np.ndarray:
     """AA-pattern address table of shape (18, n) for ``q = 1..18`` (row ``q - 1``).
 
     Same links as :func:`pull_table` with the slot of every entry replaced by its opposite, because
@@ -122,7 +191,34 @@ def aa_addresses(domain: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     ``opp(q) * n + j`` for a fluid upstream node, ``q * n + i`` for a bounce-back link.
     uint32 while ``19 n < 2**31``, else uint64.
     """
-    return _table(domain, nodes, aa=True)
+    return _table(domain, nodes, True, symmetric)
+
+
+def plane_links(domain: np.ndarray, nodes: np.ndarray, symmetric) -> np.ndarray:
+    """Links that cross a symmetry plane into a fluid node: (L, 3) int64 rows ``(i, q, mask)``.
+
+    Incoming population ``q`` of node ``i`` comes from the mirror image of a node across the
+    planes of the axes in the bit mask ``mask`` (bit ``a`` for axis ``a``).  With the force along
+    a mirrored axis ``a`` the doubled domain's flow obeys ``u(R x) = -R u(x)`` (``R`` the
+    reflection; Stokes flow is linear and the reflected force is reversed), so such a population
+    is the *negative* deviation of its reflected partner (the plane is a pressure plane with no
+    tangential velocity); with the force normal to ``a`` it is the partner itself (a free-slip
+    plane) and needs nothing beyond the address table.
+    """
+    n = len(nodes)
+    sym = _symmetric(symmetric)
+    if not sym.any() or n == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    coords = np.unravel_index(nodes.astype(np.int64), domain.shape)
+    on_plane = np.zeros(n, dtype=bool)
+    for a in range(3):
+        if sym[a]:
+            on_plane |= (coords[a] == 0) | (coords[a] == domain.shape[a] - 1)
+    cand = np.flatnonzero(on_plane)
+    index_map = _index_map(domain, nodes, np.int64)
+    out = np.empty((len(cand) * (Q - 1), 3), dtype=np.int64)
+    m = _plane_links(index_map, nodes, cand, *domain.shape, C, sym, REFL, out)
+    return out[:m].copy()
 
 
 def percolating_mask(alpha: np.ndarray, axis: int, periodic_axes) -> np.ndarray:
@@ -151,39 +247,48 @@ def interface_faces(domain: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def _line_distance(alpha, dist):  # pragma: no cover - compiled
-    # along the last axis, periodic: distance (in voxels) from each pore voxel to the nearest grain
+def _line_distance(alpha, dist, mirror):  # pragma: no cover - compiled
+    # along the last axis, periodic (mirror: the line followed by its mirror image, periodic):
+    # distance (in voxels) from each pore voxel to the nearest grain
     n0, n1, n2 = alpha.shape
+    period = 2 * n2 if mirror else n2
     big = 2**30
     for i in range(n0):
         for j in range(n1):
             last = -big
-            for k in range(2 * n2):
-                if alpha[i, j, k % n2] == 0:
+            for k in range(2 * period):
+                p = k % period
+                v = p if p < n2 else 2 * n2 - 1 - p
+                if alpha[i, j, v] == 0:
                     last = k
-                elif k >= n2:
+                elif k >= period and p < n2:
                     d = k - last
-                    if d < dist[i, j, k - n2]:
-                        dist[i, j, k - n2] = d
+                    if d < dist[i, j, p]:
+                        dist[i, j, p] = d
             last = big
-            for k in range(2 * n2 - 1, -1, -1):
-                if alpha[i, j, k % n2] == 0:
+            for k in range(2 * period - 1, -1, -1):
+                p = k % period
+                v = p if p < n2 else 2 * n2 - 1 - p
+                if alpha[i, j, v] == 0:
                     last = k
-                elif k < n2:
+                elif k < period and p < n2:
                     d = last - k
-                    if d < dist[i, j, k]:
-                        dist[i, j, k] = d
+                    if d < dist[i, j, p]:
+                        dist[i, j, p] = d
 
 
-def inscribed_radius_bound(domain: np.ndarray) -> float:
+def inscribed_radius_bound(domain: np.ndarray, symmetric=None) -> float:
     """Upper bound of the largest inscribed pore radius (voxels): max over pore voxels of the
     smallest of the three axis distances to a grain voxel, minus the half voxel of bounce-back.
-    Capped at half the largest box side when a voxel sees no grain on any axis line."""
+    Axes with ``symmetric[a]`` are measured on the mirrored, periodic line (the doubled domain).
+    Capped at half the largest box side (of the doubled domain) when a voxel sees no grain on
+    any axis line."""
+    sym = _symmetric(symmetric)
     dist = np.full(domain.shape, 2**30, dtype=np.int32)
     for a in range(3):
-        _line_distance(np.moveaxis(domain, a, -1), np.moveaxis(dist, a, -1))
+        _line_distance(np.moveaxis(domain, a, -1), np.moveaxis(dist, a, -1), bool(sym[a]))
     pore = domain.astype(bool)
     if not pore.any():
         return 0.0
     r = float(dist[pore].max()) - 0.5
-    return min(r, 0.5 * max(domain.shape))
+    return min(r, 0.5 * max(s * (2 if m else 1) for s, m in zip(domain.shape, sym, strict=True)))

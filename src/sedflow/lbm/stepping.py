@@ -16,6 +16,7 @@ import numpy as np
 from . import _kernels as K
 from .checkpoint import save_checkpoint
 from .convergence import TailEstimate
+from .initial import equilibrium_populations
 from .lattice import CS2, Q, W
 from .links import DomainWalls
 
@@ -65,6 +66,7 @@ class Problem:
     window: int
     max_steps: int
     progress: bool
+    initial: np.ndarray | None = None  # (3, n) node velocities of the start (None: rest)
 
 
 
@@ -72,22 +74,24 @@ class Problem:
 class _Stepper:
     """The AA step pair and the window measurements of one force direction."""
 
-    def __init__(self, prob: Problem, fvec, ff):
+    def __init__(self, prob: Problem, fvec, ff, ax: int):
         self.p = prob
         self.ff = ff
-        self.cst, self.kp, self.km = K.make_constants(1.0 / prob.tau, 1.0 / prob.tau_minus, fvec,
+        self.cst, self.km = K.make_constants(1.0 / prob.tau, 1.0 / prob.tau_minus, fvec,
                                                        prob.dtype)
         self.hf = 0.5 * np.asarray(fvec, dtype=np.float64)
-        self.wargs = (prob.walls.kernel_tuple(),)
+        self.wargs = (prob.walls.kernel_tuple(ax),)
+        # sign-reversing symmetry planes fix the density level: no mass correction there
+        self.shift = bool(prob.walls.n_interpolated) and not prob.walls.reverses_sign(ax)
         self.w = W.astype(prob.dtype)
         self.pending_odd = False
 
     def even(self):
-        K.step_even(self.ff, self.p.n, self.cst, self.kp, self.km, *self.wargs)
+        K.step_even(self.ff, self.p.n, self.cst, self.km, *self.wargs)
         self.pending_odd = True
 
     def odd(self):
-        K.step_odd(self.ff, self.p.aa, self.p.n, self.cst, self.kp, self.km, *self.wargs)
+        K.step_odd(self.ff, self.p.aa, self.p.n, self.cst, self.km, *self.wargs)
         self.pending_odd = False
 
     def stats(self, swapped: bool) -> np.ndarray:
@@ -98,7 +102,7 @@ class _Stepper:
 
     def correct_mass(self, mass: float) -> None:
         """Remove the total density deviation (natural layout; interpolated walls only)."""
-        if self.p.walls.n_interpolated:
+        if self.shift:
             K.shift_mass(self.ff, self.p.n, self.w, mass / self.p.n, *self.wargs)
 
 
@@ -131,9 +135,12 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
         tail = TailEstimate(st.get("deltas", ()), prob.tol)
         hist = [tuple(r) for r in np.asarray(st.get("hist", np.zeros((0, 4)))).reshape(-1, 4)]
     else:
-        ff = np.zeros(Q * prob.n, dtype=prob.dtype)
+        if prob.initial is None:
+            ff = np.zeros(Q * prob.n, dtype=prob.dtype)
+        else:
+            ff = equilibrium_populations(prob.initial, prob.walls, ax, prob.dtype)
         steps, prev, tail, hist = 0, None, TailEstimate(tol=prob.tol), []
-    stp = _Stepper(prob, fvec, ff)
+    stp = _Stepper(prob, fvec, ff, ax)
     bar = None
     if prob.progress:
         from tqdm.auto import tqdm

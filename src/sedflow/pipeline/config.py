@@ -182,6 +182,8 @@ class FlowConfig(_Section):
     resolutions: list[Positive] | None = None
     extrapolation_order: Annotated[float, Field(gt=0, le=4)] = 2.0
     max_relative_uncertainty: Positive = 0.05
+    mirror: Literal["half", "doubled"] = "half"
+    ladder_start: Literal["base", "rest"] = "base"
 
     @model_validator(mode="after")
     def _ladder(self):

@@ -21,7 +21,7 @@ def flow_kwargs(f, image, walls, checkpoint) -> dict:
     boundary = tuple("periodic" if p else "mirror" for p in image.periodic)
     return dict(direction=f.direction, tau=f.tau, collision=f.collision, dtype=f.dtype,
                 tol=f.tol, window=f.window, max_steps=f.max_steps, boundary=boundary,
-                progress=f.progress, checkpoint=checkpoint,
+                progress=f.progress, checkpoint=checkpoint, mirror=f.mirror,
                 walls=walls if f.wall_scheme == "interpolated" else None)
 
 
@@ -42,6 +42,40 @@ def rung_image(grains, base, base_vpr, vpr):
     return image, wall_distances(grains, image)
 
 
+def resample_velocity(field: np.ndarray, shape, periodic) -> np.ndarray:
+    """A velocity field (3, nx, ny, nz) of one rung on the voxel grid ``shape`` of another rung
+    of the same plug: trilinear in the voxel centres, periodic axes wrapped, the others extended
+    by their mirror image (half-voxel symmetric, as the flow domain).  float32."""
+    from scipy import ndimage
+
+    src = np.asarray(field, np.float32)
+    for a, p in enumerate(periodic):  # one ghost layer per side: wrapped or mirrored
+        width = [(0, 0)] * 4
+        width[a + 1] = (1, 1)
+        src = np.pad(src, width, mode="wrap" if p else "symmetric")
+    axes = []
+    for a, n_to in enumerate(shape):
+        n_from = field.shape[a + 1]
+        x = (np.arange(n_to) + 0.5) * (n_from / n_to) - 0.5  # centres, in source voxel units
+        axes.append((np.mod(x, n_from) if periodic[a] else x) + 1.0)
+    grid = np.meshgrid(*axes, indexing="ij")
+    mode = "nearest"
+    out = np.empty((3, *shape), np.float32)
+    for c in range(3):
+        out[c] = ndimage.map_coordinates(src[c], grid, order=1, mode=mode, prefilter=False)
+    return out
+
+
+def _start(f, base_result, image) -> dict:
+    """Start a rung from the base rung's velocity resampled onto its grid (``flow.ladder_start:
+    base``), or from rest."""
+    u = getattr(base_result, "velocity", None)
+    if f.ladder_start != "base" or u is None or f.direction == "xyz" or u.ndim != 4:
+        return {}
+    return dict(initial_velocity=resample_velocity(u, image.shape, image.periodic),
+                initial_k=float(base_result.k_m2))
+
+
 def run_ladder(cfg, grains, base_image, base_result, out_dir: Path, flow_hash: str):
     """Solve every rung (reusing finished rungs' files; the base resolution is ``base_result``)
     and extrapolate.
@@ -60,22 +94,26 @@ def run_ladder(cfg, grains, base_image, base_result, out_dir: Path, flow_hash: s
         if vpr == base_vpr:
             res = base_result
             k, err = res.k_m2, float(np.max(res.convergence_error))
+            steps, secs = int(np.max(res.steps)), float(res.wall_time_s)
             shape, h, links = list(base_image.shape), base_image.voxel_size, res.links
             path = "(base image)"
         elif path.exists():
             res = load_flow(path)
             k, err = float(res["k_m2"]), float(np.max(res["convergence_error"]))
+            steps, secs = int(np.max(res["steps"])), float(res["wall_time_s"])
             shape, h, links = list(res["rung_shape"]), float(res["voxel_size"]), {
                 key[6:]: int(v) for key, v in res.items() if key.startswith("links_")}
         else:
             image, walls = rung_image(grains, base_image, base_vpr, vpr)
             kw = flow_kwargs(f, image, walls, path.with_suffix(".checkpoint.h5"))
+            kw.update(_start(f, base_result, image))
             res = permeability(image.alpha, image.voxel_size, return_velocity=False, **kw)
             save_flow(res, path, config=cfg.model_dump(mode="json"), seed=cfg.seed,
                       extra={"rung_shape": np.asarray(image.shape),
                              "voxels_per_radius": vpr,
                              "plug_m": np.asarray(image.shape) * image.voxel_size})
             k, err = res.k_m2, float(np.max(res.convergence_error))
+            steps, secs = int(np.max(res.steps)), float(res.wall_time_s)
             shape, h, links = list(image.shape), image.voxel_size, res.links
             del image, walls
         plug = [float(v) * h for v in shape]
@@ -83,7 +121,8 @@ def run_ladder(cfg, grains, base_image, base_result, out_dir: Path, flow_hash: s
         rungs.append({"voxels_per_radius": vpr, "voxel_size_m": h, "shape": shape,
                       "plug_m": plug,
                       "plug_deviation": float(np.max(np.abs(np.asarray(plug) / base_plug - 1))),
-                      "k_m2": k, "convergence_error": err, "links": links, "file": str(path)})
+                      "k_m2": k, "convergence_error": err, "steps": steps, "wall_time_s": secs,
+                      "links": links, "file": str(path)})
     hs = [r["voxel_size_m"] for r in rungs]
     ks = [r["k_m2"] for r in rungs]
     ex = extrapolate(hs, ks, order=f.extrapolation_order,

@@ -206,12 +206,15 @@ def _stage_flow(cfg, result, hashes, resolved, force, timing):
     else:
         image = result.image
         kw = flow_kwargs(f, image, result.walls, path.with_suffix(".checkpoint.h5"))
-        flow = permeability(image.alpha, image.voxel_size, return_velocity=f.save_velocity,
-                            **kw)
+        start_from_base = bool(f.resolutions) and f.ladder_start == "base"
+        flow = permeability(image.alpha, image.voxel_size,
+                            return_velocity=f.save_velocity or start_from_base, **kw)
         if f.resolutions:
             rungs, ex = run_ladder(cfg, result.grains, image, flow, result.out_dir,
                                    hashes["flow"])
             extra = {"ladder": rungs, "extrapolation": ex.to_dict()}
+        if not f.save_velocity and flow.velocity is not None:
+            flow = dataclasses.replace(flow, velocity=None)
         save_flow(flow, path, config=resolved, seed=cfg.seed, extra=extra)
         result.reused["flow"] = False
     timing["flow_s"] = time.perf_counter() - t0

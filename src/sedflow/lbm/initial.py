@@ -1,0 +1,65 @@
+"""Initial state of a flow run from a velocity guess (e.g. the solution of a coarser rung).
+
+A run from rest spends most of its steps building the flow up; started from the equilibrium of a
+velocity field close to the answer it only has to remove the difference.  The populations are
+set to the linear (Stokes) equilibrium ``h_q = 3 w_q c_q . u`` with no density deviation, written
+in the layout the step kernels expect before an even step (natural layout; the bounce-back slot
+of an interpolated wall link holds ``P = f_q - kappa f_d``; the slot of a sign-reversing plane
+link holds the negative of its value, :mod:`sedflow.lbm._kernels`).  The steady state does not
+depend on the start, so k is the same as from rest to within the stopping tolerance (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._kernels import B
+from .lattice import C, Q, W
+from .links import DomainWalls
+
+__all__ = ["node_velocity", "equilibrium_populations"]
+
+
+def node_velocity(field, nodes, domain_shape, sample_shape, boundary, flow_axis) -> np.ndarray:
+    """The sample-grid velocity ``field`` (3, nx, ny, nz) at the domain's pore ``nodes``, (3, n)
+    float64.  Mirrored copies of a doubled axis get the mirrored field: reflected, and reversed
+    when the force is along that axis (the doubled flow's symmetry)."""
+    coords = list(np.unravel_index(np.asarray(nodes, np.int64), tuple(domain_shape)))
+    sign = np.ones((3, len(nodes)))
+    for a in range(3):
+        size = sample_shape[a]
+        if boundary[a] == "mirror" and domain_shape[a] == 2 * size:
+            copy = coords[a] >= size
+            coords[a] = np.where(copy, 2 * size - 1 - coords[a], coords[a])
+            if a == flow_axis:  # u(R x) = -R u(x): the other two components reverse
+                sign[[b for b in range(3) if b != a]] *= np.where(copy, -1.0, 1.0)
+            else:  # u(R x) = R u(x)
+                sign[a] *= np.where(copy, -1.0, 1.0)
+        else:
+            coords[a] = np.minimum(coords[a], size - 1)  # appended wall layers hold no node
+    u = np.asarray(field, np.float64)[(slice(None), *coords)]
+    return u * sign
+
+
+def equilibrium_populations(u: np.ndarray, walls: DomainWalls, flow_axis: int,
+                            dtype) -> np.ndarray:
+    """Populations ``ff`` (19 n, ``dtype``) at the Stokes equilibrium of node velocities ``u``
+    (3, n), ready for an even step."""
+    n = u.shape[1]
+    ff = np.empty(Q * n, dtype=dtype)
+    for q in range(Q):
+        ff[q * n:(q + 1) * n] = 3.0 * W[q] * (C[q] @ u)
+    tup = walls.kernel_tuple(flow_axis)
+    wptr, wa, wb, wkappa = tup[0], tup[1], tup[2], tup[3]
+    if len(wa):
+        block = np.repeat(np.arange(len(wptr) - 1), np.diff(wptr))
+        base = block * B
+        ia = (wa // B).astype(np.int64) * n + base + wa % B
+        ib = (wb // B).astype(np.int64) * n + base + wb % B
+        ff[ia] -= wkappa * ff[ib]
+    optr, ooff = tup[4], tup[5]
+    if len(ooff):
+        block = np.repeat(np.arange(len(optr) - 1), np.diff(optr))
+        io = (ooff // B).astype(np.int64) * n + block * B + ooff % B
+        ff[io] = -ff[io]
+    return ff
