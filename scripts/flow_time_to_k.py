@@ -46,13 +46,15 @@ def _variant(config: str, out: Path, overrides: list[str]) -> dict:
     summary = json.loads((out / "summary.json").read_text())
     flow = summary["flow"]
     return {"flow_s": summary["timing"]["flow_s"], "wall_s": wall, "flow": flow,
-            "hash": res.summary["hashes"]["flow"]}
+            "hash": res.summary["hashes"]["flow"], "tol": cfg.flow.tol,
+            "window": cfg.flow.window, "start": cfg.flow.ladder_start}
 
 
 def _print(name: str, v: dict) -> None:
     f = v["flow"]
     print(f"\n{name}: flow stage {v['flow_s']:.1f} s (whole run {v['wall_s']:.1f} s), "
-          f"mirror {f.get('mirror', 'doubled')}, tol {f.get('tol', '?')}")
+          f"mirror {f.get('mirror', 'doubled')}, tol {v['tol']:g}, window {v['window']}, "
+          f"rungs start from {v['start']}")
     print("  rung  shape          steps   k [m^2]         conv. error  solver")
     for r in f.get("ladder", []):
         print(f"  {r['voxels_per_radius']:4g}  {'x'.join(map(str, r['shape'])):<13} "

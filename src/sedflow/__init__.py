@@ -7,19 +7,46 @@ The stages, each callable on its own::
             --permeability--> FlowResult
 """
 
-from .deposition import Box, Packing, deposit
-from .grading import Grading
-from .grains import Grains, VoxelImage, WallLinks, map_grains, void_indicator, wall_distances
-from .io.flow_h5 import load_flow, save_flow
-from .io.hdf5 import load_packing, save_packing
-from .io.voxels_h5 import load_grains, load_voxels, save_grains, save_voxels
-from .lbm import FlowResult, permeability
-from .pipeline.config import load_config
-from .pipeline.run import run
+from __future__ import annotations
 
-__all__ = [
-    "Box", "FlowResult", "Grading", "Grains", "Packing", "VoxelImage", "deposit",
-    "load_config", "load_flow", "load_grains", "load_packing", "load_voxels", "map_grains",
-    "permeability", "run", "save_flow", "save_grains", "save_packing", "save_voxels",
-    "void_indicator", "WallLinks", "wall_distances",
-]
+import importlib
+from importlib.metadata import PackageNotFoundError, version
+
+from . import _numba_cache
+
+_numba_cache.configure()
+
+try:
+    __version__ = version("sedflow")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0+unknown"
+
+#: public name -> defining module; loaded on first access (PEP 562), so that ``import sedflow``
+#: does not import numba, scipy or pydantic
+_PUBLIC = {
+    "Box": "deposition", "Packing": "deposition", "deposit": "deposition",
+    "Grading": "grading",
+    "Grains": "grains", "VoxelImage": "grains", "WallLinks": "grains", "map_grains": "grains",
+    "void_indicator": "grains", "wall_distances": "grains",
+    "load_flow": "io.flow_h5", "save_flow": "io.flow_h5",
+    "load_packing": "io.hdf5", "save_packing": "io.hdf5",
+    "load_grains": "io.voxels_h5", "load_voxels": "io.voxels_h5", "save_grains": "io.voxels_h5",
+    "save_voxels": "io.voxels_h5",
+    "FlowResult": "lbm", "permeability": "lbm",
+    "load_config": "pipeline.config", "run": "pipeline.run",
+}
+
+__all__ = sorted(_PUBLIC) + ["__version__"]
+
+
+def __getattr__(name: str):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'sedflow' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -61,7 +61,9 @@ code).  Arithmetic runs in the storage precision (float32 or float64).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
+
+from ._threads import run_blocks
 
 __all__ = [
     "B",
@@ -223,14 +225,14 @@ def _negate(buf, b, ptr, off):  # pragma: no cover - compiled
         buf[off[t]] = -buf[off[t]]
 
 
-@njit(cache=True, parallel=True, fastmath=_FM)
-def step_even(ff, n, cst, km, walls):  # pragma: no cover - compiled
-    """AA even step: local collision, post-collision populations stored in opposite slots."""
-    nblk = (n + B - 1) // B
-    for b in prange(nblk):
+@njit(cache=True, nogil=True, fastmath=_FM)
+def _even_blocks(ff, n, cst, km, walls, b0, b1):  # pragma: no cover - compiled
+    """AA even step of blocks ``b0 .. b1``: local collision, post-collision populations stored in
+    opposite slots."""
+    buf = np.empty(19 * B, dtype=ff.dtype)
+    for b in range(b0, b1):
         i0 = b * B
         m = min(B, n - i0)
-        buf = np.empty(19 * B, dtype=ff.dtype)
         for q in range(19):
             s = np.uint64(q * n + i0)
             o = np.uint64(q * B)
@@ -260,14 +262,14 @@ def _gather(ff, aa, n, i0, m, buf):  # pragma: no cover - compiled
             buf[o + np.uint64(j)] = ff[row[u0 + np.uint64(j)]]
 
 
-@njit(cache=True, parallel=True, fastmath=_FM)
-def step_odd(ff, aa, n, cst, km, walls):  # pragma: no cover - compiled
-    """AA odd step: gather through the unsigned ``aa`` addresses, collide, scatter back."""
-    nblk = (n + B - 1) // B
-    for b in prange(nblk):
+@njit(cache=True, nogil=True, fastmath=_FM)
+def _odd_blocks(ff, aa, n, cst, km, walls, b0, b1):  # pragma: no cover - compiled
+    """AA odd step of blocks ``b0 .. b1``: gather through the unsigned ``aa`` addresses,
+    collide, scatter back."""
+    buf = np.empty(19 * B, dtype=ff.dtype)
+    for b in range(b0, b1):
         i0 = b * B
         m = min(B, n - i0)
-        buf = np.empty(19 * B, dtype=ff.dtype)
         _gather(ff, aa, n, i0, m, buf)
         _negate(buf, b, walls[6], walls[7])
         _walls_pre(buf, b, walls)
@@ -320,20 +322,13 @@ def _block_moments(buf, m, hfx, hfy, hfz, out):  # pragma: no cover - compiled
         out[4] += rho
 
 
-@njit(cache=True, parallel=True)
-def velocity_stats(ff, aa, n, hfx, hfy, hfz, swapped, walls):  # pragma: no cover - compiled
-    """Sum of the velocity over all nodes (3), max |u|^2 and the total density deviation.
-
-    ``swapped`` False: natural layout (after an odd step); True: after an even step, the
-    incoming populations are read through ``aa``.  Wall links are corrected (module docstring).
-    Accumulated in float64.
-    """
-    nblk = (n + B - 1) // B
-    part = np.zeros((nblk, 5))
-    for b in prange(nblk):
+@njit(cache=True, nogil=True)
+def _stats_blocks(ff, aa, n, hfx, hfy, hfz, swapped, walls, part, b0, b1):  # pragma: no cover
+    """Per-block moments of blocks ``b0 .. b1`` into ``part[b]`` (see :func:`velocity_stats`)."""
+    buf = np.empty(19 * B)
+    for b in range(b0, b1):
         i0 = b * B
         m = min(B, n - i0)
-        buf = np.empty(19 * B)
         if swapped:
             _gather(ff, aa, n, i0, m, buf)
             _negate(buf, b, walls[6], walls[7])
@@ -344,8 +339,12 @@ def velocity_stats(ff, aa, n, hfx, hfy, hfz, swapped, walls):  # pragma: no cove
             _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
         _block_moments(buf, m, hfx, hfy, hfz, part[b])
+
+
+@njit(cache=True)
+def _sum_parts(part):  # pragma: no cover - compiled
     out = np.zeros(5)
-    for b in range(nblk):
+    for b in range(part.shape[0]):
         out[0] += part[b, 0]
         out[1] += part[b, 1]
         out[2] += part[b, 2]
@@ -355,35 +354,28 @@ def velocity_stats(ff, aa, n, hfx, hfy, hfz, swapped, walls):  # pragma: no cove
     return out
 
 
-@njit(cache=True, parallel=True)
-def shift_mass(ff, n, w, s, walls):  # pragma: no cover - compiled
-    """Lower every population by ``s w_q`` (natural layout): a uniform density shift, invisible to
-    the velocity with the incompressible equilibrium, that removes the mass drift of interpolated
-    walls (not used with sign-reversing symmetry planes, which fix the density level).  The
-    bounce-back slot of a wall link holds ``P = f_q - kappa f_d``, so it is lowered
-    by ``s w_q (1 - kappa)`` to keep the shift uniform."""
-    for q in range(19):
-        d = w[q] * s
-        for i in prange(n):
-            ff[q * n + i] -= d
-    wptr, wa, wkappa = walls[0], walls[1], walls[3]
-    nblk = wptr.shape[0] - 1
-    for b in prange(nblk):
+@njit(cache=True, nogil=True)
+def _shift_blocks(ff, n, w, s, walls, b0, b1):  # pragma: no cover - compiled
+    for b in range(b0, b1):
+        i0 = b * B
+        m = min(B, n - i0)
+        for q in range(19):
+            d = w[q] * s
+            for j in range(m):
+                ff[q * n + i0 + j] -= d
+        wptr, wa, wkappa = walls[0], walls[1], walls[3]
         for t in range(wptr[b], wptr[b + 1]):
             q = np.int64(wa[t]) // B
             j = np.int64(wa[t]) % B
             ff[q * n + b * B + j] += w[q] * s * wkappa[t]
 
 
-@njit(cache=True, parallel=True)
-def velocity_field(ff, n, hfx, hfy, hfz, nodes, out, walls):  # pragma: no cover - compiled
-    """Scatter the node velocities into ``out`` (float32, shape (3, nvox)) at flat ``nodes``
-    (natural layout, wall links corrected)."""
-    nblk = (n + B - 1) // B
-    for b in prange(nblk):
+@njit(cache=True, nogil=True)
+def _field_blocks(ff, n, hfx, hfy, hfz, nodes, out, walls, b0, b1):  # pragma: no cover
+    buf = np.empty(19 * B)
+    for b in range(b0, b1):
         i0 = b * B
         m = min(B, n - i0)
-        buf = np.empty(19 * B)
         for q in range(19):
             for j in range(m):
                 buf[q * B + j] = ff[q * n + i0 + j]
@@ -395,3 +387,52 @@ def velocity_field(ff, n, hfx, hfy, hfz, nodes, out, walls):  # pragma: no cover
             out[0, k] = ux + hfx
             out[1, k] = uy + hfy
             out[2, k] = uz + hfz
+
+
+# ----------------------------------------------------------------------------- entry points
+# Serial ``nogil`` block-range kernels run on the threads of :mod:`sedflow.lbm._threads`:
+# Numba's parfor lowering of the same loops took 5-6x longer to compile (28 s against 5 s for
+# the even step, scripts/bench_coldstart.py) for the same machine code in the loop body.
+
+
+def _nblk(n: int) -> int:
+    return (n + B - 1) // B
+
+
+def step_even(ff, n, cst, km, walls):
+    """AA even step: local collision, post-collision populations stored in opposite slots."""
+    run_blocks(_even_blocks, _nblk(n), ff, n, cst, km, walls)
+
+
+def step_odd(ff, aa, n, cst, km, walls):
+    """AA odd step: gather through the unsigned ``aa`` addresses, collide, scatter back."""
+    run_blocks(_odd_blocks, _nblk(n), ff, aa, n, cst, km, walls)
+
+
+def velocity_stats(ff, aa, n, hfx, hfy, hfz, swapped, walls):
+    """Sum of the velocity over all nodes (3), max |u|^2 and the total density deviation.
+
+    ``swapped`` False: natural layout (after an odd step); True: after an even step, the
+    incoming populations are read through ``aa``.  Wall links are corrected (module docstring).
+    Accumulated in float64 per block and summed in block order (independent of the threads).
+    """
+    part = np.zeros((_nblk(n), 5))
+    run_blocks(_stats_blocks, _nblk(n), ff, aa, n, float(hfx), float(hfy), float(hfz),
+               bool(swapped), walls, part)
+    return _sum_parts(part)
+
+
+def shift_mass(ff, n, w, s, walls):
+    """Lower every population by ``s w_q`` (natural layout): a uniform density shift, invisible to
+    the velocity with the incompressible equilibrium, that removes the mass drift of interpolated
+    walls (not used with sign-reversing symmetry planes, which fix the density level).  The
+    bounce-back slot of a wall link holds ``P = f_q - kappa f_d``, so it is lowered by
+    ``s w_q (1 - kappa)`` to keep the shift uniform."""
+    run_blocks(_shift_blocks, _nblk(n), ff, n, w, float(s), walls)
+
+
+def velocity_field(ff, n, hfx, hfy, hfz, nodes, out, walls):
+    """Scatter the node velocities into ``out`` (float32, shape (3, nvox)) at flat ``nodes``
+    (natural layout, wall links corrected)."""
+    run_blocks(_field_blocks, _nblk(n), ff, n, float(hfx), float(hfy), float(hfz), nodes, out,
+               walls)

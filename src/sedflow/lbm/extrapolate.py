@@ -45,7 +45,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 __all__ = ["ACCEPTED_ORDER", "Extrapolation", "extrapolate"]
 
@@ -222,6 +221,8 @@ def _free_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     p_best = float(grid[int(np.nanargmin(rss))])
     rss_best = float(np.nanmin(rss))
     try:
+        from scipy.optimize import least_squares  # on use: its import takes ~1 s
+
         sol = least_squares(
             lambda q: resid(float(q[0])),
             x0=[min(max(p_best, lo * (1 + 1e-9)), hi * (1 - 1e-9))],

@@ -129,8 +129,10 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
     plane_keys = np.sort(planes[:, 1] * n + planes[:, 0])
     # every bounce-back link of the domain (own-slot entries that are not plane normals)
     n_bb = 0
+    own = np.arange(n, dtype=aa.dtype)
     for q in range(1, Q):
-        n_bb += int(np.count_nonzero(aa[q - 1].astype(np.int64) == q * n + np.arange(n)))
+        own += n  # q * n + i, in the table's own dtype (no int64 copies of the rows)
+        n_bb += int(np.count_nonzero(aa[q - 1] == own))
     if len(planes):
         normal = aa[planes[:, 1] - 1, planes[:, 0]].astype(np.int64) == (
             planes[:, 1] * n + planes[:, 0])
