@@ -3,13 +3,13 @@
 Usage: python scripts/bench_coldstart.py [configs/quick.yaml] [--src SRC ...] [--report false]
 
 Runs the config end to end in fresh interpreters, first with an empty kernel cache (a new
-``NUMBA_CACHE_DIR`` directory: what every new user, CI run and Dask worker on a fresh node
-pays) and then again with the cache that run left (warm); ``--src`` runs each given source tree
-(e.g. a git worktree of an older commit, ``/tmp/old/src``) the same way, side by side.  Each
-child prints, per stage, its wall time, and per Numba dispatcher the seconds spent compiling (``numba:compile`` events of
-Numba's event API, inclusive of nested compilations, so inner kernels also appear under their
-callers), the signatures compiled and the cache hits.  Also ``import sedflow`` alone (cold
-interpreter, warm OS file cache).  The reference is the same interpreter's ``import numpy``.
+``NUMBA_CACHE_DIR`` directory: what every new user, CI run and Dask worker on a fresh node pays)
+and then again with the cache that run left (warm); ``--src`` runs each given source tree (e.g. a
+git worktree of an older commit, ``/tmp/old/src``) the same way, side by side.  Each child
+prints, per stage, its wall time, and per Numba dispatcher the seconds spent compiling
+(``numba:compile`` events of Numba's event API, inclusive of nested compilations, so inner
+kernels also appear under their callers), the signatures compiled and the cache hits.  Also
+``import sedflow`` alone (fresh interpreter, warm OS file cache), beside ``import numpy``.
 """
 
 from __future__ import annotations
