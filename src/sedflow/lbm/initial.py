@@ -22,23 +22,30 @@ __all__ = ["node_velocity", "equilibrium_populations"]
 
 def node_velocity(field, nodes, domain_shape, sample_shape, boundary, flow_axis) -> np.ndarray:
     """The sample-grid velocity ``field`` (3, nx, ny, nz) at the domain's pore ``nodes``, (3, n)
-    float64.  Mirrored copies of a doubled axis get the mirrored field: reflected, and reversed
+    in the field's dtype.  Mirrored copies of a doubled axis get the mirrored field: reflected, and reversed
     when the force is along that axis (the doubled flow's symmetry)."""
+    field = np.asarray(field)
+    if tuple(domain_shape) == tuple(sample_shape):  # no doubled axis, no wall layer
+        return field.reshape(3, -1)[:, nodes]
     coords = list(np.unravel_index(np.asarray(nodes, np.int64), tuple(domain_shape)))
-    sign = np.ones((3, len(nodes)))
+    u = None
+    flips = []
     for a in range(3):
         size = sample_shape[a]
         if boundary[a] == "mirror" and domain_shape[a] == 2 * size:
             copy = coords[a] >= size
             coords[a] = np.where(copy, 2 * size - 1 - coords[a], coords[a])
-            if a == flow_axis:  # u(R x) = -R u(x): the other two components reverse
-                sign[[b for b in range(3) if b != a]] *= np.where(copy, -1.0, 1.0)
-            else:  # u(R x) = R u(x)
-                sign[a] *= np.where(copy, -1.0, 1.0)
+            # u(R x) = -R u(x) with the force along a (the other two components reverse),
+            # u(R x) = R u(x) otherwise (component a reverses)
+            comps = [b for b in range(3) if b != a] if a == flow_axis else [a]
+            flips.append((copy, comps))
         else:
             coords[a] = np.minimum(coords[a], size - 1)  # appended wall layers hold no node
-    u = np.asarray(field, np.float64)[(slice(None), *coords)]
-    return u * sign
+    u = field[(slice(None), *coords)]
+    for copy, comps in flips:
+        for c in comps:
+            u[c, copy] = -u[c, copy]
+    return u
 
 
 def equilibrium_populations(u: np.ndarray, walls: DomainWalls, flow_axis: int,
@@ -46,9 +53,11 @@ def equilibrium_populations(u: np.ndarray, walls: DomainWalls, flow_axis: int,
     """Populations ``ff`` (19 n, ``dtype``) at the Stokes equilibrium of node velocities ``u``
     (3, n), ready for an even step."""
     n = u.shape[1]
+    u = np.asarray(u, dtype=dtype)
     ff = np.empty(Q * n, dtype=dtype)
+    cw = (3.0 * W[:, None] * C).astype(dtype)  # 3 w_q c_q, in the storage precision
     for q in range(Q):
-        ff[q * n:(q + 1) * n] = 3.0 * W[q] * (C[q] @ u)
+        np.dot(cw[q], u, out=ff[q * n:(q + 1) * n])
     tup = walls.kernel_tuple(flow_axis)
     wptr, wa, wb, wkappa = tup[0], tup[1], tup[2], tup[3]
     if len(wa):

@@ -158,8 +158,9 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
                 m[a] = 2 * image_shape[a] - 1 - m[a]
                 new.append((m, REFL[a, cd]))
             copies += new
-    index_map = np.full(int(np.prod(domain_shape)), -1, dtype=np.int64)
-    index_map[nodes] = np.arange(n)
+    itype = np.int32 if n < 2**31 else np.int64
+    index_map = np.full(int(np.prod(domain_shape)), -1, dtype=itype)
+    index_map[nodes] = np.arange(n, dtype=itype)
     ii, dd, qq = [], [], []
     for ci, cd in copies:
         flat = np.ravel_multi_index(tuple(ci), tuple(domain_shape))

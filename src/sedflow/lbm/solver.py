@@ -114,14 +114,39 @@ def bytes_per_node(n: int, dtype: str) -> int:
     return Q * item + (Q - 1) * idx + idx
 
 
-def memory_estimate(n_pore: int, n_voxels: int, dtype: str, return_velocity: bool) -> int:
-    """Peak bytes of a run: persistent per-node arrays plus the box-sized temporaries of the
-    table build (uint8 domain + index map) or of the velocity export (3 float32 per voxel)."""
-    idx = 4 if Q * n_pore < 2**31 else 8
-    box = n_voxels * (1 + idx + 4)  # domain, index map, labels / distance temporaries
-    if return_velocity:
-        box = max(box, n_voxels * 12)
-    return n_pore * bytes_per_node(n_pore, dtype) + box
+#: peak bytes per image wall link while the links are mapped onto the domain (link-sized int64
+#: temporaries of :func:`sedflow.lbm.links.domain_walls`; measured by scripts/lbm_memory.py)
+LINK_MAPPING_BYTES = 136
+
+
+def memory_estimate(alpha, boundary=None, dtype: str = "float32", return_velocity: bool = False,
+                    *, walls=None, mirror: str = "half", started: bool = False) -> int:
+    """Peak bytes of ``permeability(alpha, ...)`` with these options, before anything is built.
+
+    An upper bound that assumes every pore voxel is kept.  The peak is the largest of three
+    phases: building the tables (uint8 domain, int32 index map and distance map: 9 B per domain
+    voxel, plus the addresses and node index), mapping the wall links (an int32 index map of the
+    domain and :data:`LINK_MAPPING_BYTES` per link, beside the tables) and stepping (populations,
+    addresses, index, 8 or 12 B per interpolated link, plus 12 B per node for a started run and
+    12 B per sample voxel for the velocity export).
+    """
+    a = np.asarray(alpha)
+    bnd = _normalise_boundary(boundary)
+    factor = 2 ** sum(b == "mirror" and mirror == "doubled" for b in bnd)
+    n = int(np.count_nonzero(a)) * factor
+    vox = int(np.prod([s + (b == "walls") for s, b in zip(a.shape, bnd, strict=True)])) * factor
+    item = np.dtype(dtype).itemsize
+    idx = 4 if Q * n < 2**31 else 8
+    tables = n * ((Q - 1) * idx + idx)
+    build = tables + vox * 9
+    n_links = 0 if walls is None else len(walls.node) * factor
+    mapping = tables + vox * 4 + n_links * LINK_MAPPING_BYTES if n_links else 0
+    stepping = n * bytes_per_node(n, dtype) + n_links * (4 + item)
+    if started:  # node velocities (float32) kept, and the link offsets of the first state
+        stepping += 12 * n + 24 * n_links
+    if return_velocity:  # the domain's field, and the sample's copy of a doubled one
+        stepping += 12 * a.size * factor + (12 * a.size if factor > 1 else 0)
+    return max(build, mapping, stepping)
 
 
 # ----------------------------------------------------------------------------- main entry
@@ -265,7 +290,7 @@ def permeability(
     factor = 2 ** sum(b == "mirror" and mirror == "doubled" for b in bnd)
     n_sample = a.size * factor
     porosity = float(a.mean()) if a.size else 0.0
-    _check_memory(a, bnd, factor, dtype, return_velocity)
+    _check_memory(a, bnd, dtype, return_velocity, walls, mirror, initial_velocity is not None)
     common = dict(
         direction=direction,
         voxel_size=voxel_size,
@@ -426,13 +451,14 @@ def _initial_start(field, k_m2, voxel_size, g, nodes, shape, sample_shape, bnd, 
     ``k_m2`` (superficial, lattice units ``U = k g / nu``)."""
     from .initial import node_velocity
 
-    u = node_velocity(field, nodes, shape, sample_shape, bnd, ax)
-    mean = float(u[ax].sum()) / prob.n_sample
+    u = node_velocity(np.asarray(field, np.float32), nodes, shape, sample_shape, bnd, ax)
+    mean = float(u[ax].sum(dtype=np.float64)) / prob.n_sample
     if not (math.isfinite(mean) and mean > 0):
         raise ValueError(f"initial_velocity has a superficial mean {mean:.3g} along the force; "
                          "it must be positive (a flow in the force direction)")
     target = k_m2 / voxel_size**2 * g / prob.nu
-    return (u * (target / mean)).astype(np.float32)
+    u *= np.float32(target / mean)
+    return u
 
 
 def _initial_digest(u) -> str:
@@ -450,18 +476,17 @@ def _walls_digest(dw: DomainWalls) -> str:
     return h.hexdigest()
 
 
-def _check_memory(a, bnd, factor, dtype, return_velocity) -> None:
+def _check_memory(a, bnd, dtype, return_velocity, walls, mirror, started) -> None:
     """Refuse before any large allocation (upper bound: every pore voxel is kept)."""
-    n_upper = int(np.count_nonzero(a)) * factor
-    vox_dom = int(np.prod([s + (b == "walls") for s, b in zip(a.shape, bnd, strict=True)])) * factor
-    need = memory_estimate(n_upper, vox_dom, dtype, return_velocity)
+    need = memory_estimate(a, bnd, dtype, return_velocity, walls=walls, mirror=mirror,
+                           started=started)
     avail = mem_available()
     if avail is not None and need > avail:
         raise MemoryError(
-            f"permeability() needs an estimated {need / 2**30:.2f} GiB ({n_upper} pore nodes x "
-            f"{bytes_per_node(n_upper, dtype)} B + box temporaries for {vox_dom} voxels) but only "
-            f"{avail / 2**30:.2f} GiB is available (MemAvailable); crop the image or use "
-            "dtype='float32'"
+            f"permeability() needs an estimated {need / 2**30:.2f} GiB (image {a.shape}, "
+            f"{int(np.count_nonzero(a))} pore voxels, {dtype}, mirror={mirror!r}) but only "
+            f"{avail / 2**30:.2f} GiB is available (MemAvailable); crop the image"
+            + (" or use dtype='float32'" if dtype == "float64" else "")
         )
 
 

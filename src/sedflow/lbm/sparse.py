@@ -209,13 +209,15 @@ def plane_links(domain: np.ndarray, nodes: np.ndarray, symmetric) -> np.ndarray:
     sym = _symmetric(symmetric)
     if not sym.any() or n == 0:
         return np.zeros((0, 3), dtype=np.int64)
-    coords = np.unravel_index(nodes.astype(np.int64), domain.shape)
     on_plane = np.zeros(n, dtype=bool)
+    strides = (domain.shape[1] * domain.shape[2], domain.shape[2], 1)
     for a in range(3):
-        if sym[a]:
-            on_plane |= (coords[a] == 0) | (coords[a] == domain.shape[a] - 1)
+        if sym[a]:  # coordinate a of every node, one axis at a time in the nodes' int type
+            coord = (nodes // strides[a]) % domain.shape[a]
+            on_plane |= (coord == 0) | (coord == domain.shape[a] - 1)
+            del coord
     cand = np.flatnonzero(on_plane)
-    index_map = _index_map(domain, nodes, np.int64)
+    index_map = _index_map(domain, nodes, np.int32 if n < 2**31 else np.int64)
     out = np.empty((len(cand) * (Q - 1), 3), dtype=np.int64)
     m = _plane_links(index_map, nodes, cand, *domain.shape, C, sym, REFL, out)
     return out[:m].copy()
