@@ -23,7 +23,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_lbm import porous_image  # noqa: E402
-
 from sedflow.grains.walls import boundary_links  # noqa: E402
 from sedflow.lbm import memory_estimate, permeability  # noqa: E402
 

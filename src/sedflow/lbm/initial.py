@@ -22,13 +22,12 @@ __all__ = ["node_velocity", "equilibrium_populations"]
 
 def node_velocity(field, nodes, domain_shape, sample_shape, boundary, flow_axis) -> np.ndarray:
     """The sample-grid velocity ``field`` (3, nx, ny, nz) at the domain's pore ``nodes``, (3, n)
-    in the field's dtype.  Mirrored copies of a doubled axis get the mirrored field: reflected, and reversed
-    when the force is along that axis (the doubled flow's symmetry)."""
+    in the field's dtype.  Mirrored copies of a doubled axis get the mirrored field: reflected,
+    and reversed when the force is along that axis (the doubled flow's symmetry)."""
     field = np.asarray(field)
     if tuple(domain_shape) == tuple(sample_shape):  # no doubled axis, no wall layer
         return field.reshape(3, -1)[:, nodes]
     coords = list(np.unravel_index(np.asarray(nodes, np.int64), tuple(domain_shape)))
-    u = None
     flips = []
     for a in range(3):
         size = sample_shape[a]
