@@ -4,9 +4,10 @@
 # Flow on a 128 x 128 x ~80 plug at 4 voxels per median radius (mixture D: 2.4 voxels across the
 # radius of the smallest grains, ~10 across a median pore throat) with the exact grain surfaces
 # (interpolated bounce-back), and the same plug re-voxelised at 3 and 6 voxels per R50: k(h) is
-# extrapolated to h -> 0 and reported as k_inf +- uncertainty (docs/lbm.md). About 2 minutes on
-# 2 cores (docs/lbm.md, "Time to a converged permeability"). tau = 0.6: with TRT the steady k
-# does not depend on tau, and 0.6 takes the fewest steps on this bed (measured 0.6 / 0.7 / 0.8).
+# extrapolated to h -> 0 and reported as k_inf +- uncertainty (docs/lbm.md). About 1.5 minutes
+# on 2 cores once compiled (docs/lbm.md, "Time to a converged permeability"). tau = 0.6: with
+# TRT the steady k does not depend on tau, and 0.6 took the fewest steps on this bed (measured
+# 0.6 / 0.7 / 0.8).
 name: mixtureD
 seed: 1
 grading:
