@@ -9,22 +9,16 @@ number.
 
 import numpy as np
 import pytest
+from beds import random_spheres
 
-from sedflow import Box, Packing
-from sedflow.grains import map_grains, void_indicator, wall_distances
+from sedflow.grains import void_indicator, wall_distances
 from sedflow.lbm import permeability
 from sedflow.lbm.initial import equilibrium_populations, node_velocity
 from sedflow.pipeline.ladder import resample_velocity
 
 
 def _grains(seed=4, n=12):
-    rng = np.random.default_rng(seed)
-    c = rng.uniform(0, 1, (n, 3))
-    r = rng.uniform(0.14, 0.2, n)
-    p = Packing(centres=c, radii=r, supports=np.full((n, 3), -100, np.int32),
-                drop_index=np.arange(n), box=Box(1.0, 1.0, "periodic"), grading={}, seed=0,
-                stats={}, config={})
-    return map_grains(p, [], seed=0)
+    return random_spheres(seed, n, 0.14, 0.2)
 
 
 def _rung(g, per_unit):

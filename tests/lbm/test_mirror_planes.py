@@ -10,23 +10,16 @@ across it (free-slip planes), with halfway and interpolated walls, and with two 
 
 import numpy as np
 import pytest
+from beds import random_spheres
 
-from sedflow import Box, Packing
-from sedflow.grains import map_grains, void_indicator, wall_distances
+from sedflow.grains import void_indicator, wall_distances
 from sedflow.lbm import permeability
 
 RUN = dict(tau=0.8, dtype="float64", tol=1e-8, progress=False, return_velocity=True)
 
 
 def _bed(seed=1, n=14):
-    """Random overlapping spheres in a unit box, periodic in x and y."""
-    rng = np.random.default_rng(seed)
-    c = rng.uniform(0, 1, (n, 3))
-    r = rng.uniform(0.12, 0.2, n)
-    p = Packing(centres=c, radii=r, supports=np.full((n, 3), -100, np.int32),
-                drop_index=np.arange(n), box=Box(1.0, 1.0, "periodic"), grading={}, seed=0,
-                stats={}, config={})
-    return map_grains(p, [], seed=0)
+    return random_spheres(seed, n, 0.12, 0.2)
 
 
 def _same(rh, rd):
