@@ -25,7 +25,7 @@ from sedflow.grains.walls import boundary_links
 from sedflow.lbm import _kernels as K
 from sedflow.lbm import sparse
 from sedflow.lbm.links import domain_walls
-from sedflow.lbm.solver import bytes_per_node
+from sedflow.lbm.memory import bytes_per_node
 
 
 @njit(parallel=True, cache=True)

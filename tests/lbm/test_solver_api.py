@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from analytic import channel, sphere_cell
 
-from sedflow.lbm import DARCY, permeability
+from sedflow.lbm import DARCY, memory, permeability
 from sedflow.lbm import solver as S
 
 
@@ -107,7 +107,7 @@ def test_divergence_is_an_error(monkeypatch):
 
 
 def test_memory_refusal(monkeypatch):
-    monkeypatch.setattr(S, "mem_available", lambda: 1000)
+    monkeypatch.setattr(memory, "mem_available", lambda: 1000)
     with pytest.raises(MemoryError, match=r"needs an estimated .* GiB"):
         permeability(channel(8), 1.0, "x", progress=False)
 
