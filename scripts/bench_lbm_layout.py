@@ -27,9 +27,9 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_lbm import porous_image, stream_triad  # noqa: E402
+from sedflow._threads import run_blocks  # noqa: E402
 from sedflow.lbm import _kernels as K  # noqa: E402
 from sedflow.lbm import sparse  # noqa: E402
-from sedflow.lbm._threads import run_blocks  # noqa: E402
 from sedflow.lbm.lattice import OPP, C  # noqa: E402
 
 B = K.B

@@ -197,9 +197,10 @@ def _popcount(v):
     return c
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def paint_centres(alpha, slab_edges, slab_ptr, slab_img, img_c, img_g, radius, s_lo, s_hi,
-                  lo, h, scale, has_trig, trig_after, trig_c, trig_omega, trig_a, trig_phase):
+                  lo, h, scale, has_trig, trig_after, trig_c, trig_omega, trig_a, trig_phase,
+                  s0, s1):
     """Classify voxel centres: ``alpha = 0`` inside any grain image (``alpha`` preset to 1).
 
     Parameters
@@ -215,9 +216,11 @@ def paint_centres(alpha, slab_edges, slab_ptr, slab_img, img_c, img_g, radius, s
         ``inflation * r`` [m] and bounds of the shape function per grain.
     lo : (3,) float64
         Image origin [m]; ``h`` voxel size [m]; ``scale`` (3,) stretch factors.
+    s0, s1 : int
+        The slabs painted by this call (threads paint disjoint slab ranges,
+        :func:`sedflow._threads.run_blocks`; a slab owns its x planes: race free).
     """
-    ns = slab_edges.shape[0] - 1
-    for s in prange(ns):
+    for s in range(s0, s1):
         xa = slab_edges[s]
         xb = slab_edges[s + 1]
         for t in range(slab_ptr[s], slab_ptr[s + 1]):

@@ -185,18 +185,18 @@ def _link_grain(q_old, i, j, k, d, cvec, kind, shape, cx, cy, cz, g, R, slo, shi
     return best
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def wall_fractions(qlink, dirs, ptr, shape, cvec, kind, slab_edges, slab_ptr, slab_img, img_c,
                    img_g, radius, s_lo, s_hi, lo, h, scale, has_trig, trig_after, trig_c,
-                   trig_omega, trig_a, trig_phase):  # pragma: no cover - compiled
+                   trig_omega, trig_a, trig_phase, s0, s1):  # pragma: no cover - compiled
     """Lower ``qlink`` (preset to 2, or 1/2 on links that end at a walls face) to the first grain
-    entry of every link, over the grain images of each x slab.
+    entry of every link, over the grain images of the x slabs ``s0 .. s1`` (threads take
+    disjoint slab ranges, :func:`sedflow._threads.run_blocks`: a slab owns its voxels' links).
 
     ``ptr`` (nvox + 1) is the CSR index of the links by flat voxel; ``dirs`` their directions.
     """
     ny, nz = shape[1], shape[2]
-    ns = slab_edges.shape[0] - 1
-    for s in prange(ns):
+    for s in range(s0, s1):
         xa = slab_edges[s]
         xb = slab_edges[s + 1]
         for t in range(slab_ptr[s], slab_ptr[s + 1]):

@@ -25,6 +25,7 @@ import time
 import numba
 import numpy as np
 
+from .._threads import run_blocks
 from . import _voxel_kernels as _k
 from .mappings import Grains
 
@@ -269,8 +270,9 @@ def void_indicator(grains: Grains, voxel_size: float | None = None,
     if supersample == 1:
         n_slabs = min(nx, 8 * nthreads)
         edges, ptr, lst = _slabs(img_c, img_g, ext, lo, h, nx, n_slabs)
-        _k.paint_centres(alpha, edges, ptr, lst, img_c, img_g, radius, s_lo, s_hi, lo, h, scale,
-                         grains.has_trig, grains.trig_after_stretch, tc, to, ta, tp)
+        run_blocks(_k.paint_centres, len(edges) - 1, alpha, edges, ptr, lst, img_c, img_g,
+                   radius, s_lo, s_hi, lo, h, scale, grains.has_trig,
+                   grains.trig_after_stretch, tc, to, ta, tp)
     else:
         # the slab bit masks (8 bytes per voxel) stay below ~64 MB each
         thick = max(1, min(math.ceil(nx / (4 * nthreads)), (64 << 20) // (8 * ny * nz)))

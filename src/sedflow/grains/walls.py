@@ -20,6 +20,7 @@ import time
 import numba
 import numpy as np
 
+from .._threads import run_blocks
 from . import _wall_kernels as _k
 from .mappings import Grains
 from .voxelize import VoxelImage, _images, _slabs
@@ -179,14 +180,14 @@ def wall_distances(grains: Grains, image: VoxelImage, boundary=None) -> WallLink
     n_slabs = min(nx, 8 * numba.get_num_threads())
     edges, sptr, lst = _slabs(img_c, img_g, ext + h, lo, h, nx, n_slabs)
     s_lo, s_hi = grains.shape_bounds()
-    _k.wall_fractions(qlink, direction, ptr, shape, C, kind, edges, sptr, lst, img_c, img_g,
-                      grains.inflation * grains.radii, s_lo, s_hi, lo, h,
-                      np.ascontiguousarray(grains.scale, dtype=np.float64), grains.has_trig,
-                      grains.trig_after_stretch,
-                      np.ascontiguousarray(grains.trig_c, dtype=np.float64),
-                      np.ascontiguousarray(grains.trig_omega, dtype=np.float64),
-                      np.ascontiguousarray(grains.trig_a, dtype=np.int64),
-                      np.ascontiguousarray(grains.trig_phase, dtype=np.float64))
+    run_blocks(_k.wall_fractions, len(edges) - 1, qlink, direction, ptr, shape, C, kind, edges,
+               sptr, lst, img_c, img_g, grains.inflation * grains.radii, s_lo, s_hi, lo, h,
+               np.ascontiguousarray(grains.scale, dtype=np.float64), grains.has_trig,
+               grains.trig_after_stretch,
+               np.ascontiguousarray(grains.trig_c, dtype=np.float64),
+               np.ascontiguousarray(grains.trig_omega, dtype=np.float64),
+               np.ascontiguousarray(grains.trig_a, dtype=np.int64),
+               np.ascontiguousarray(grains.trig_phase, dtype=np.float64))
     unresolved = int(np.count_nonzero(qlink > 1.0))
     qlink[qlink > 1.0] = 0.5
     np.maximum(qlink, 1e-7, out=qlink)

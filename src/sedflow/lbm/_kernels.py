@@ -63,7 +63,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._threads import run_blocks
+from .._threads import run_blocks
 
 __all__ = [
     "B",

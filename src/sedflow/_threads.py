@@ -1,4 +1,5 @@
-"""Run a serial ``nogil`` block-range kernel on several threads (the flow kernels' parallel loop).
+"""Run a serial ``nogil`` block-range kernel on several threads (the parallel loops of the flow
+kernels and of the stage-2 painters).
 
 The blocks ``0 .. nblk`` are split into one contiguous range per thread; each range runs one call
 ``kernel(*args, b0, b1)`` with the GIL released (the kernels are compiled with ``nogil=True``), so
@@ -33,7 +34,7 @@ def _executor(k: int) -> ThreadPoolExecutor:
         if _pool is None or _pool_size != k:
             if _pool is not None:
                 _pool.shutdown(wait=True)
-            _pool = ThreadPoolExecutor(max_workers=k, thread_name_prefix="sedflow-lbm")
+            _pool = ThreadPoolExecutor(max_workers=k, thread_name_prefix="sedflow")
             _pool_size = k
         return _pool
 
