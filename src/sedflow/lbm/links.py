@@ -55,8 +55,8 @@ class DomainWalls:
         nblk = len(self.wptr) - 1
         none = np.zeros(0, np.int64)
         own_slot, own_node, read_slot, read_node = none, none, none, none
-        if self.planes is not None and len(self.planes) and flow_axis is not None:
-            rev = (self.planes[:, 2] >> int(flow_axis)) & 1 == 1
+        if flow_axis is not None and self.reverses_sign(flow_axis):
+            rev = self._reversing(flow_axis)
             read_node, read_slot = self.planes[rev, 0], self.planes[rev, 1]
             n = self.aa.shape[1]
             entry = self.aa[read_slot - 1, read_node].astype(np.int64)
@@ -65,12 +65,16 @@ class DomainWalls:
                 *_block_offsets(own_slot, own_node, nblk),
                 *_block_offsets(read_slot, read_node, nblk))
 
+    def _reversing(self, flow_axis: int) -> np.ndarray:
+        """Mask of the plane links that cross an odd number of planes normal to the force."""
+        if self.planes is None:
+            return np.zeros(0, dtype=bool)
+        return (self.planes[:, 2] >> int(flow_axis)) & 1 == 1
+
     def reverses_sign(self, flow_axis: int) -> bool:
         """True when some plane link reverses sign for this force direction (mass not conserved:
         the planes fix the density level)."""
-        if self.planes is None or not len(self.planes):
-            return False
-        return bool(np.any((self.planes[:, 2] >> int(flow_axis)) & 1))
+        return bool(self._reversing(flow_axis).any())
 
     @property
     def n_fallback(self) -> int:
