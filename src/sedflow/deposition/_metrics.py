@@ -19,6 +19,21 @@ from numba import njit
 GL_X, GL_W = np.polynomial.legendre.leggauss(24)
 
 
+@njit(cache=True)
+def sort_prefix(a, n):
+    """Sort ``a[:n]`` in place (insertion sort, for the few breakpoints of one grain).
+
+    ``np.sort`` in a kernel compiles Numba's quicksort, ~2 s of every cold start.
+    """
+    for k in range(1, n):
+        v = a[k]
+        j = k - 1
+        while j >= 0 and a[j] > v:
+            a[j + 1] = a[j]
+            j -= 1
+        a[j + 1] = v
+
+
 @njit(cache=True, inline="always")
 def _below(zc, r, a):
     """Volume of the sphere (centre height zc, radius r) below the plane z = a."""
@@ -101,7 +116,8 @@ def sphere_box_volume(xc, yc, zc, r, lo, hi, glx, glw):
                 if t0 < t < t1:
                     br[nb] = t
                     nb += 1
-    bs = np.sort(br[:nb])
+    sort_prefix(br, nb)
+    bs = br
     vol = 0.0
     for k in range(nb - 1):
         a, b = bs[k], bs[k + 1]

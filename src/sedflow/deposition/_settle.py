@@ -108,7 +108,7 @@ def _plane(cid, lx, ly, R):
     return 0.0, -1.0, 0.0, R - ly
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _normal(k, p, con_id, con_c, con_d, lx, ly, R):
     """Unit contact normal of contact ``k`` at ``p`` (from the obstacle towards the grain)."""
     if con_id[k] >= 0:
@@ -336,7 +336,7 @@ def _pair_frame(p, ka, kb, con_id, con_c, con_d, lx, ly, R, tie, frame):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _pair_lambdas(frame):
     """Reactions (lambda_a, lambda_b, det) that balance the weight's component normal to the
     path: ``lambda_a n_a + lambda_b n_b = kz k + zr rhat``."""
@@ -366,7 +366,7 @@ def _stable_three(p, con_id, con_c, con_d, lx, ly, R):
     return l0, l1, l2, True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _set_contact(k, cid, sx, sy, con_id, con_c, con_d, centres, radii, R):
     con_id[k] = cid
     if cid >= 0:
@@ -381,7 +381,7 @@ def _set_contact(k, cid, sx, sy, con_id, con_c, con_d, centres, radii, R):
         con_d[k] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _copy_contact(dst, src, con_id, con_c, con_d):
     con_id[dst] = con_id[src]
     con_c[dst, 0] = con_c[src, 0]
@@ -390,7 +390,7 @@ def _copy_contact(dst, src, con_id, con_c, con_d):
     con_d[dst] = con_d[src]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _exclude(k, con_id, con_c, centres, excl_id, excl_sx, excl_sy, excl_n):
     """Remember contact ``k`` (being released) so the next motion ignores it near its start."""
     slot = excl_n % 3
@@ -443,6 +443,10 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
     (status, ncon, n_path) : status ``SETTLED``, ``CYCLING`` (more than ``MAX_EVENTS``
     motions) or ``OVERFLOW`` (candidate buffer too small: grow it and call again).
     """
+    # Integer constants passed to a kernel are typed Literal[int] and each value compiles its
+    # own specialisation of the callee (arc_motion, _pair_frame: ~8 s of a cold start); these
+    # int64 values give every call site the one signature.
+    ZERO, ONE, TWO = np.int64(0), np.int64(1), np.int64(2)
     p[0], p[1], p[2] = x0, y0, z0
     n_path = 0
     if path.shape[0] > 0:
@@ -555,7 +559,7 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
             e2[0], e2[1], e2[2] = nz * hx, nz * hy, -hh
             cc[0], cc[1], cc[2] = con_c[0, 0], con_c[0, 1], con_c[0, 2]
             thr[0, 0], thr[0, 1], thr[0, 2] = 0.0, e1[2], e2[2]  # lambda = n . z
-            ev = arc_motion(p, cc, d, e1, e2, R, eps, 1, thr, s0, lx, ly, periodic, walls,
+            ev = arc_motion(p, cc, d, e1, e2, R, eps, ONE, thr, s0, lx, ly, periodic, walls,
                             rmax_stored, centres, radii, child, head, nxt, layer_root,
                             rmax, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
                             counters, excl_id, excl_sx, excl_sy, hit)
@@ -573,7 +577,7 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
                 ncon = 2
             continue
         # ncon == 2
-        if not _pair_frame(p, 0, 1, con_id, con_c, con_d, lx, ly, R, tie, frame):
+        if not _pair_frame(p, ZERO, ONE, con_id, con_c, con_d, lx, ly, R, tie, frame):
             if con_id[0] < 0 and con_id[1] < 0:
                 ncon = 0  # corner of two walls: fall along it
             else:  # degenerate circle: keep the contact that carries more weight
@@ -605,7 +609,7 @@ def settle_grain(R, x0, y0, z0, tie, eps, s0, lx, ly, periodic, walls, rmax_stor
         aa, ba, ab, bb = frame[13], frame[14], frame[15], frame[16]
         thr[0, 0], thr[0, 1], thr[0, 2] = kz * bb / det, -ab * z1 / det, -ab * z2 / det
         thr[1, 0], thr[1, 1], thr[1, 2] = -ba * kz / det, aa * z1 / det, aa * z2 / det
-        ev = arc_motion(p, frame[0:3], frame[12], frame[6:9], frame[9:12], R, eps, 2, thr, s0,
+        ev = arc_motion(p, frame[0:3], frame[12], frame[6:9], frame[9:12], R, eps, TWO, thr, s0,
                         lx, ly, periodic, walls, rmax_stored, centres, radii, child, head, nxt,
                         layer_root, rmax, stack_node, stack_box, cand_idx, cand_sx, cand_sy,
                         counters, excl_id, excl_sx, excl_sy, hit)

@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..deposition._metrics import sort_prefix
+
 TWO_PI = 2.0 * math.pi
 
 
@@ -49,7 +51,8 @@ def _arc_inside(cx, cy, rho, x0, x1, y0, y1):
                 ang[n] = t if t >= 0.0 else t + TWO_PI
                 ang[n + 1] = math.pi - t
             n += 2
-    a = np.sort(ang[:n])
+    sort_prefix(ang, n)
+    a = ang
     total = 0.0
     for i in range(n - 1):
         if a[i + 1] <= a[i]:
@@ -124,7 +127,8 @@ def sphere_box_area(centres, radii, lo, hi, lx, ly, periodic, glx, glw):
                         if z0 < zb < z1:
                             bp[nb] = zb
                             nb += 1
-                zs = np.sort(bp[:nb])
+                sort_prefix(bp, nb)
+                zs = bp
                 for m in range(nb - 1):
                     za = zs[m]
                     zb = zs[m + 1]
