@@ -13,7 +13,6 @@ Usage: ``python scripts/reproduce_pilotti1998.py [--out docs/reproduction.md] [-
 from __future__ import annotations
 
 import argparse
-import csv
 import statistics
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from sedflow import Box, Grading, deposit
+from sedflow.data import read_table
 from sedflow.pipeline.config import table1_mixture
 
 HERE = Path(__file__).resolve().parent
@@ -38,16 +38,10 @@ levels off. The plug margin (5 median diameters) is small compared with the larg
 large n (10 R50 ≈ 1.3 Rmax at n = 3), so the wall effect of the large grains is not fully
 excluded there.
 """
-REFERENCE = HERE.parent.parent / "shared" / "reference"
-
-
 def reference_table(name: str) -> dict:
-    """Rows of a ``../shared/reference`` CSV keyed by mixture ({} when it is not there)."""
-    path = REFERENCE / name
-    if not path.exists():
-        return {}
-    rows = list(csv.reader(ln for ln in path.open() if not ln.startswith("#")))
-    return {r[0]: [float(x) for x in r[1:]] for r in rows[1:]}
+    """Rows of a packaged reference CSV (``sedflow.data``) keyed by mixture."""
+    _, rows = read_table(name)
+    return {r[0]: [float(x) for x in r[1:]] for r in rows}
 
 
 def realisations(g: Grading, boundary: str, side_r50: float, height_r50: float, seeds,

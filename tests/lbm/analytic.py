@@ -1,4 +1,4 @@
-"""Analytic and published references of ../shared/reference/lbm_analytic.md, and test geometries."""
+"""Analytic and published references of docs/reference/lbm_analytic.md, and test geometries."""
 
 from __future__ import annotations
 

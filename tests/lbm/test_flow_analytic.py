@@ -1,4 +1,4 @@
-"""Flow solver against the analytic references of ../shared/reference/lbm_analytic.md."""
+"""Flow solver against the analytic references of docs/reference/lbm_analytic.md."""
 
 import numpy as np
 import pytest

@@ -3,6 +3,7 @@
 import copy
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -64,9 +65,14 @@ def test_missing_file_and_bad_yaml(tmp_path):
         load_config(bad)
 
 
-def test_table1_config_is_the_reference_table(table1):
-    from sedflow.pipeline.config import table1_mixture
+def test_table1_config_builds_the_reference_grading(table1):
+    """``grading: {kind: table1, mixture: E}`` is Table I's mixture E: same radii, same F, by
+    number, and sampled from the discrete radii only."""
+    from sedflow.pipeline.config import GradingConfig
 
-    r, F = table1_mixture("E")
-    assert r == list(table1["E"][0]) and F == list(table1["E"][1])
+    g = GradingConfig(kind="table1", mixture="E").build()
+    r, F = table1["E"]
+    np.testing.assert_array_equal(g.radii, r)
+    np.testing.assert_array_equal(g.cdf, F)
+    assert set(np.unique(g.sample(2000, np.random.default_rng(0)))) <= set(r)
     yaml.safe_dump(BASE)  # the base mapping is plain YAML

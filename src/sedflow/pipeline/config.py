@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import difflib
 import json
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -234,10 +233,11 @@ class ConfigError(ValueError):
 
 def table1_mixture(name: str):
     """Radii [m] and cumulative number fractions of Table I mixture ``name`` (packaged)."""
-    text = resources.files("sedflow.data").joinpath("table1_mixtures.csv").read_text()
-    rows = [ln.split(",") for ln in text.splitlines() if ln and not ln.startswith("#")]
-    col = rows[0].index(name)
-    return [float(r[0]) for r in rows[1:]], [float(r[col]) for r in rows[1:]]
+    from ..data import read_table
+
+    header, rows = read_table("table1_mixtures.csv")
+    col = header.index(name)
+    return [float(r[0]) for r in rows], [float(r[col]) for r in rows]
 
 
 def _model_for(loc) -> type[BaseModel] | None:
