@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._interrupt import StopFlag
 from ..grading import Grading
 from . import _settle
 from .octree import MAX_DEPTH, LooseOctree, morton_order
@@ -283,25 +284,29 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
     while next_reorder <= dep.n:
         next_reorder *= 2
     try:
-        while dep.n < target and dep.state[1] < z_stop:
-            k = n_dropped // BLOCK
-            if k != block_k:
-                dr, dx, dy, dt = _draw_block(grading, box, seed, k, r_max)
-                block_k = k
-            j0 = n_dropped - k * BLOCK
-            j1 = min(BLOCK, j0 + BATCH, j0 + (target - dep.n), j0 + (next_reorder - dep.n))
-            n_before = dep.n
-            j = dep.settle(dr, dx, dy, dt, j0, j1, k * BLOCK, z_stop)
-            n_dropped = k * BLOCK + j
-            if dep.n >= next_reorder:
-                dep.reorder()
-                next_reorder *= 2
-            if bar is not None:
-                bar.update(dep.n - n_before)
+        with StopFlag() as flag:  # SIGINT/SIGTERM are acted on between batches only
+            while dep.n < target and dep.state[1] < z_stop:
+                k = n_dropped // BLOCK
+                if k != block_k:
+                    dr, dx, dy, dt = _draw_block(grading, box, seed, k, r_max)
+                    block_k = k
+                j0 = n_dropped - k * BLOCK
+                j1 = min(BLOCK, j0 + BATCH, j0 + (target - dep.n), j0 + (next_reorder - dep.n))
+                n_before = dep.n
+                j = dep.settle(dr, dx, dy, dt, j0, j1, k * BLOCK, z_stop)
+                n_dropped = k * BLOCK + j
+                if dep.n >= next_reorder:
+                    dep.reorder()
+                    next_reorder *= 2
+                if bar is not None:
+                    bar.update(dep.n - n_before)
+                flag.check()
     except KeyboardInterrupt:
         if ckpt is not None:
             from ..io.hdf5 import write_checkpoint
 
+            # dep.n_dropped is booked right after every kernel call (it is ahead of n_dropped
+            # only when a test hook raised inside dep.settle)
             write_checkpoint(ckpt, *dep.ext(), dep.counters, max(n_dropped, dep.n_dropped),
                              elapsed0 + time.perf_counter() - t0)
         raise

@@ -6,13 +6,12 @@ interrupts and checkpoints (arrays in, a result dict out; called by
 from __future__ import annotations
 
 import math
-import signal
-import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._interrupt import StopFlag
 from . import _kernels as K
 from .checkpoint import save_checkpoint
 from .convergence import TailEstimate
@@ -24,30 +23,6 @@ __all__ = ["Problem", "run_direction"]
 
 #: test hook: called as ``hook(steps)`` after every completed step pair (None in production)
 _after_pair_hook = None
-
-
-class _StopFlag:
-    """SIGINT / SIGTERM set a flag that the step loop checks between step pairs, where every piece
-    of bookkeeping is consistent (the handler does nothing else). Handlers are installed only in
-    the main thread (elsewhere signals cannot arrive) and restored on exit."""
-
-    def __init__(self):
-        self.raised = None
-        self._old = {}
-
-    def _handler(self, signum, frame):
-        self.raised = signum
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, self._handler)
-        return self
-
-    def __exit__(self, *exc):
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-        return False
 
 
 @dataclass
@@ -153,7 +128,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
     start_steps = steps
     u_even = None
     try:
-        with _StopFlag() as flag:
+        with StopFlag() as flag:
             while steps < prob.max_steps and not conv:
                 stp.even()
                 if (steps + 2) % prob.window == 0:
@@ -180,8 +155,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
                         bar.update(prob.window)
                         bar.set_postfix(error=f"{err:.2e}",
                                         MLUPS=f"{(steps - start_steps) * prob.n / el / 1e6:.1f}")
-                if flag.raised is not None:
-                    raise KeyboardInterrupt
+                flag.check()
     except KeyboardInterrupt:
         if stp.pending_odd:  # an exception between the two steps of a pair (test hooks only)
             stp.odd()

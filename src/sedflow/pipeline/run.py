@@ -97,8 +97,8 @@ def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
         box, fill = _deposition_args(cfg, grading)
         packing = deposit(grading, box, n_grains=cfg.deposition.n_grains, fill_height=fill,
                           seed=cfg.seed, progress=cfg.deposition.progress,
-                          checkpoint=path.with_suffix(".checkpoint.h5"), config=resolved,
-                          search_step=cfg.deposition.search_step)
+                          checkpoint=path.with_suffix(".checkpoint.h5"), resume=not force,
+                          config=resolved, search_step=cfg.deposition.search_step)
         save_packing(packing, path)
         reused["packing"] = False
     timing["packing_s"] = time.perf_counter() - t0
