@@ -67,9 +67,13 @@ def _cmd_run(args) -> int:
 
 def _cmd_validate(args) -> int:
     from .pipeline.config import load_config
+    from .pipeline.estimate import check_resources
 
     cfg = load_config(args.config, args.set or [])
+    est = check_resources(cfg, str(args.config))
     print(f"{args.config}: valid")
+    for line in est.lines():
+        print(f"  {line}")
     if args.show:
         print(json.dumps(cfg.model_dump(mode="json"), indent=2))
     return 0

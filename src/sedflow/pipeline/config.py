@@ -7,19 +7,53 @@ value, what is allowed and, for misspelt keys or choices, a did-you-mean.
 
 from __future__ import annotations
 
+import copy
 import difflib
-import json
+import string
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .yaml_plain import PlainYAMLError, load_plain
+
+INT64_MAX = 2**63 - 1
 Positive = Annotated[float, Field(gt=0)]
+Count = Annotated[int, Field(gt=0, le=INT64_MAX)]
+
+
+def _numeric(ann) -> bool:
+    """Whether a field annotation takes numbers (int/float) and not booleans."""
+    leaves, todo = set(), [ann]
+    while todo:
+        a = todo.pop()
+        args = getattr(a, "__args__", None)
+        if getattr(a, "__metadata__", None) is not None:  # Annotated[T, ...]
+            todo.append(a.__origin__)
+        elif args:
+            todo.extend(args)
+        else:
+            leaves.add(a)
+    return bool(leaves & {int, float}) and bool not in leaves
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # non-finite numbers are refused in every key (.inf, .nan)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_booleans_for_numbers(cls, data):
+        """``true`` where a number is expected is refused (pydantic would read it as 1)."""
+        if isinstance(data, dict):
+            for key, value in data.items():
+                field = cls.model_fields.get(key)
+                if field is None or not _numeric(field.annotation):
+                    continue
+                items = value if isinstance(value, (list, tuple)) else [value]
+                if any(isinstance(v, bool) for v in items):
+                    raise ValueError(f"{key}: {value!r} is a boolean; expected a number")
+        return data
 
 
 class GradingConfig(_Section):
@@ -87,7 +121,7 @@ class DepositionConfig(_Section):
 
     box: BoxConfig
     boundary: Literal["periodic", "walls"] = "periodic"
-    n_grains: Annotated[int, Field(gt=0)] | None = None
+    n_grains: Count | None = None
     fill_height: Positive | None = None
     fill_unit: Literal["m", "median_radius"] = "m"
     search_step: Positive | None = None
@@ -161,7 +195,7 @@ class VoxelConfig(_Section):
     voxels_per_radius: Positive | None = 8.0
     voxel_size: Positive | None = None
     region: Literal["box", "interior"] = "interior"
-    max_height: Annotated[int, Field(gt=0)] | None = None
+    max_height: Count | None = None
     supersample: Literal[1, 2, 4] = 1
 
 
@@ -173,8 +207,8 @@ class FlowConfig(_Section):
     collision: Literal["trt", "bgk"] = "trt"
     dtype: Literal["float32", "float64"] = "float32"
     tol: Positive = 1e-6
-    window: Annotated[int, Field(gt=0)] = 100
-    max_steps: Annotated[int, Field(gt=0)] = 100_000
+    window: Annotated[int, Field(ge=2, le=INT64_MAX, multiple_of=2)] = 100
+    max_steps: Count = 100_000
     save_velocity: bool = True
     progress: bool = True
     wall_scheme: Literal["interpolated", "halfway"] = "interpolated"
@@ -186,6 +220,9 @@ class FlowConfig(_Section):
 
     @model_validator(mode="after")
     def _ladder(self):
+        if self.max_steps < self.window:
+            raise ValueError(f"max_steps: {self.max_steps} must be >= window ({self.window}): "
+                             "the convergence is measured once per window")
         r = self.resolutions
         if r is not None and (len(r) < 2 or len(set(r)) != len(r)):
             raise ValueError(f"resolutions: {r!r} must list at least two different voxels per "
@@ -199,18 +236,33 @@ class OutputConfig(_Section):
     dir: str = "runs/{name}"
     report: bool = True
 
+    @model_validator(mode="after")
+    def _placeholders(self):
+        fields = {f for _, f, _, _ in string.Formatter().parse(self.dir) if f is not None}
+        if fields - {"name"}:
+            raise ValueError(f"dir: {self.dir!r} uses {sorted(fields - {'name'})}; the only "
+                             "placeholder is {name}")
+        return self
+
 
 class RunConfig(_Section):
     """A whole run: sections in stage order; ``mapping``, ``voxels``, ``flow`` optional."""
 
     name: str = "run"
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=INT64_MAX)] = 0
     grading: GradingConfig
     deposition: DepositionConfig
     mapping: list[MappingStep] = []
     voxels: VoxelConfig | None = None
     flow: FlowConfig | None = None
     output: OutputConfig = OutputConfig()
+
+    @model_validator(mode="after")
+    def _name_is_a_folder_name(self):
+        if not self.name or self.name in (".", "..") or any(c in self.name for c in "/\\\0"):
+            raise ValueError(f"name: {self.name!r} must be a plain folder name (no '/', '\\', "
+                             "'.' or '..'): it names the run folder")
+        return self
 
     @model_validator(mode="after")
     def _walls_need_centre_rule(self):
@@ -288,9 +340,12 @@ def _format_errors(err: ValidationError, source: str) -> str:
                 msg += f" (did you mean '{hint[0]}'?)"
         elif kind == "missing":
             msg = "required key is missing"
+        elif kind == "value_error":  # our validators name the key and the value themselves
+            msg = e["msg"].removeprefix("Value error, ")
         else:
             msg = f"{value!r}: {e['msg']}" if not isinstance(value, dict) else e["msg"]
-        lines.append(f"{source}: {path}: {msg}")
+        top = kind == "value_error" and not loc  # a whole-file check: the message names keys
+        lines.append(f"{source}: {msg}" if top else f"{source}: {path}: {msg}")
     return "\n".join(lines)
 
 
@@ -316,12 +371,16 @@ def parse_config(data: dict, source: str = "<config>",
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: the file must hold a mapping of sections, got "
                           f"{type(data).__name__}")
-    data = json.loads(json.dumps(data))
+    data = copy.deepcopy(data)  # aliases were refused by the loader: no expansion here
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"--set {item!r}: expected section.key=value")
         key, raw = item.split("=", 1)
-        _set_path(data, key.strip(), yaml.safe_load(raw))
+        try:
+            value = load_plain(raw)
+        except PlainYAMLError as err:
+            raise ConfigError(f"--set {item!r}: {err}") from None
+        _set_path(data, key.strip(), value)
     try:
         return RunConfig.model_validate(data)
     except ValidationError as err:
@@ -334,7 +393,9 @@ def load_config(path: str | Path, overrides: list[str] | tuple = ()) -> RunConfi
     if not path.is_file():
         raise ConfigError(f"{path}: no such configuration file")
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from None
+        data = load_plain(path.read_text())
+    except PlainYAMLError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{path}: cannot read the configuration: {err}") from None
     return parse_config(data or {}, str(path), overrides)

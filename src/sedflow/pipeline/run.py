@@ -75,6 +75,9 @@ def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
     """
     if until not in STAGES:
         raise ValueError(f"until: '{until}' is not one of {', '.join(STAGES)}")
+    from .estimate import check_resources
+
+    check_resources(cfg, cfg.name)  # refuse what cannot fit before any work
     out = Path(out_dir) if out_dir is not None else Path(cfg.output.dir.format(name=cfg.name))
     out.mkdir(parents=True, exist_ok=True)
     hashes = stage_hashes(cfg)
