@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .hdf5 import artifact_group, atomic_h5, write_provenance
+from .hdf5 import artifact_group, atomic_h5, store, write_provenance
 
 FLOW_FORMAT = "sedflow.flow/1"
 
@@ -36,10 +36,9 @@ def save_flow(result, path: str | Path, config: dict | None = None,
         for key, val in attrs.items():
             g.attrs[key] = val if not isinstance(val, (list, tuple)) else np.asarray(val)
         if getattr(result, "history", None) is not None:
-            g.create_dataset("history", data=np.asarray(result.history))
+            store(g, "history", np.asarray(result.history))
         if getattr(result, "velocity", None) is not None:
-            g.create_dataset("velocity", data=np.asarray(result.velocity, np.float32),
-                             compression="gzip", shuffle=True)
+            store(g, "velocity", np.asarray(result.velocity, np.float32), compress=True)
     return path
 
 

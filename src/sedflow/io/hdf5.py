@@ -29,6 +29,7 @@ Group attributes: ``box_lx``, ``box_ly`` [m], ``boundary`` (periodic | walls), `
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 from pathlib import Path
@@ -42,22 +43,69 @@ PACKING_FORMAT = "sedflow.packing/1"
 CHECKPOINT_FORMAT = "sedflow.deposition-checkpoint/1"
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def remove_stale_temporaries(path: Path) -> list[Path]:
+    """Delete ``.<name>.tmp-<pid>`` files of ``path`` left by processes that no longer run
+    (killed while writing; a live writer's temporary is kept). Returns what was removed."""
+    removed = []
+    for tmp in path.parent.glob(f".{path.name}.tmp-*"):
+        pid = tmp.name.rsplit("-", 1)[-1]
+        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+                removed.append(tmp)
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_h5(path: str | Path):
     """Open ``path`` for writing through a temporary file renamed into place on success.
 
-    A crash or interruption leaves any previous file intact and no partial file behind.
+    A crash or interruption leaves any previous file intact and no partial file behind; the
+    temporary is removed on every failure path (a full disk included), and temporaries of
+    killed writers are removed before writing.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         with h5py.File(tmp, "w") as f:
             yield f
         os.replace(tmp, path)
+    except OSError as err:
+        if err.errno == errno.ENOSPC:
+            raise OSError(errno.ENOSPC, f"no space left on the device while writing {path} "
+                          "(nothing was kept; free some space and run again)") from None
+        raise
     finally:
-        if tmp.exists():
+        with contextlib.suppress(OSError):
             tmp.unlink()
+
+
+def store(group: h5py.Group, name: str, data, compress: bool = False, **options):
+    """Create dataset ``name`` with a Fletcher-32 checksum (chunked), gzip if ``compress``.
+
+    A flipped bit in a stored array then fails the read (``OSError``) instead of loading
+    silently; empty and scalar arrays, which cannot be chunked, are stored plainly.
+    """
+    data = np.asarray(data)
+    if data.size == 0 or data.ndim == 0:
+        return group.create_dataset(name, data=data)
+    options.setdefault("chunks", True)
+    if compress:
+        options.setdefault("compression", "gzip")
+        options.setdefault("shuffle", True)
+    return group.create_dataset(name, data=data, fletcher32=True, **options)
 
 
 def write_provenance(group: h5py.Group, fmt: str, config: dict | None, seed: int | None):
@@ -96,12 +144,12 @@ def save_packing(packing, path: str | Path) -> Path:
         g.attrs["boundary"] = packing.box.boundary
         g.attrs["grading"] = json.dumps(packing.grading, default=float)
         g.attrs["stats"] = json.dumps(packing.stats, default=float)
-        opts = {"compression": "gzip", "shuffle": True} if packing.n_grains > 1000 else {}
-        g.create_dataset("centres", data=packing.centres, **opts)
-        g.create_dataset("radii", data=packing.radii, **opts)
-        g.create_dataset("supports", data=packing.supports.astype(np.int32), **opts)
-        g.create_dataset("drop_index", data=packing.drop_index, **opts)
-        g.create_dataset("contacts", data=contact_list(packing.supports), **opts)
+        big = packing.n_grains > 1000
+        store(g, "centres", packing.centres, big)
+        store(g, "radii", packing.radii, big)
+        store(g, "supports", packing.supports.astype(np.int32), big)
+        store(g, "drop_index", packing.drop_index, big)
+        store(g, "contacts", contact_list(packing.supports), big)
     return path
 
 
@@ -130,7 +178,7 @@ def write_checkpoint(path, centres, radii, contacts, drop_index, counters, n_dro
         f.attrs["seconds"] = float(seconds)
         for name, arr in (("centres", centres), ("radii", radii), ("contacts", contacts),
                           ("drop_index", drop_index), ("counters", counters)):
-            f.create_dataset(name, data=arr)
+            store(f, name, arr)
 
 
 def read_checkpoint(path) -> dict:

@@ -46,7 +46,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .hdf5 import artifact_group, atomic_h5, write_provenance
+from .hdf5 import artifact_group, atomic_h5, store, write_provenance
 
 VOXELS_FORMAT = "sedflow.voxels/1"
 GRAINS_FORMAT = "sedflow.grains/1"
@@ -88,15 +88,14 @@ def save_voxels(image, path: str | Path, config: dict | None = None,
         g.attrs["image_provenance"] = json.dumps(image.provenance, default=str)
         opts = {"chunks": _chunks(image.shape), "compression": "gzip",
                 "compression_opts": int(compression_level)}
-        g.create_dataset("alpha", data=image.alpha, **opts)
+        store(g, "alpha", image.alpha, **opts)
         if image.solid_fraction is not None:
-            g.create_dataset("solid_fraction", data=image.solid_fraction.astype(np.float32),
-                             shuffle=True, **opts)
+            store(g, "solid_fraction", image.solid_fraction.astype(np.float32), shuffle=True,
+                  **opts)
         if walls is not None:
             w = g.create_group("walls")
             for name in ("node", "direction", "q"):
-                w.create_dataset(name, data=getattr(walls, name), compression="gzip",
-                                 shuffle=True)
+                store(w, name, getattr(walls, name), compress=True)
             w.attrs["boundary"] = ",".join(walls.boundary)
             w.attrs["provenance"] = json.dumps(walls.provenance, default=str)
     return path
@@ -143,11 +142,11 @@ def save_grains(grains, path: str | Path, config: dict | None = None) -> Path:
         write_provenance(g, GRAINS_FORMAT,
                          config if config is not None else {"mappings": list(grains.chain)},
                          grains.seed)
-        opts = {"compression": "gzip", "shuffle": True} if grains.n_grains > 1000 else {}
+        big = grains.n_grains > 1000
         for name in ("centres", "radii", "trig_c", "trig_phase"):
-            g.create_dataset(name, data=np.asarray(getattr(grains, name), np.float64), **opts)
-        g.create_dataset("trig_omega", data=np.asarray(grains.trig_omega, np.int64), **opts)
-        g.create_dataset("trig_a", data=np.asarray(grains.trig_a, np.int64), **opts)
+            store(g, name, np.asarray(getattr(grains, name), np.float64), big)
+        store(g, "trig_omega", np.asarray(grains.trig_omega, np.int64), big)
+        store(g, "trig_a", np.asarray(grains.trig_a, np.int64), big)
         g.attrs["scale"] = np.asarray(grains.scale, float)
         g.attrs["inflation"] = float(grains.inflation)
         g.attrs["trig_after_stretch"] = bool(grains.trig_after_stretch)

@@ -52,16 +52,22 @@ def save_checkpoint(path, fp, state) -> None:
 
     path = os.fspath(path)
     tmp = f"{path}.tmp-{os.getpid()}"
-    with h5py.File(tmp, "w") as fh:
-        fh.attrs["fingerprint"] = fp
-        for d, st in state.items():
-            g = fh.create_group(d)
-            for k, v in st.items():
-                if k in _ARRAYS:
-                    g.create_dataset(k, data=np.asarray(v))
-                else:
-                    g.attrs[k] = v
-    os.replace(tmp, path)
+    try:
+        with h5py.File(tmp, "w") as fh:
+            fh.attrs["fingerprint"] = fp
+            for d, st in state.items():
+                g = fh.create_group(d)
+                for k, v in st.items():
+                    if k not in _ARRAYS:
+                        g.attrs[k] = v
+                        continue
+                    v = np.asarray(v)
+                    checked = {"chunks": True, "fletcher32": True} if v.size and v.ndim else {}
+                    g.create_dataset(k, data=v, **checked)  # Fletcher-32: a bad bit fails
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
 
 
 def remove_checkpoint(path) -> None:

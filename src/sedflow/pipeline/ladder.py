@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .products import cached_product
+
 
 def flow_kwargs(f, image, walls, checkpoint) -> dict:
     """Arguments of :func:`sedflow.lbm.permeability` from the flow section."""
@@ -97,8 +99,7 @@ def run_ladder(cfg, grains, base_image, base_result, out_dir: Path, flow_hash: s
             steps, secs = int(np.max(res.steps)), float(res.wall_time_s)
             shape, h, links = list(base_image.shape), base_image.voxel_size, res.links
             path = "(base image)"
-        elif path.exists():
-            res = load_flow(path)
+        elif (res := cached_product(path, load_flow, False)) is not None:
             k, err = float(res["k_m2"]), float(np.max(res["convergence_error"]))
             steps, secs = int(np.max(res["steps"])), float(res["wall_time_s"])
             shape, h, links = list(res["rung_shape"]), float(res["voxel_size"]), {

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from .config import RunConfig
+from .products import cached_product
 
 STAGES = ("packing", "voxels", "flow")
 CACHE_VERSION = "2"  # 2: voxels products carry the exact wall fractions
@@ -91,8 +92,8 @@ def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
     grading = cfg.grading.build()
     path = out / f"packing-{hashes['packing']}.h5"
     t0 = time.perf_counter()
-    if path.exists() and not force:
-        packing = load_packing(path)
+    packing = cached_product(path, load_packing, force)
+    if packing is not None:
         reused["packing"] = True
     else:
         from ..deposition import deposit
@@ -140,9 +141,10 @@ def _stage_voxels(cfg, result, hashes, resolved, force, timing):
     grains = map_grains(result.packing, [m.to_mapping() for m in cfg.mapping], seed=cfg.seed)
     want_walls = cfg.flow is not None and cfg.flow.wall_scheme == "interpolated"
     walls = None
-    if path.exists() and not force:
-        image = load_voxels(path)
-        walls = load_walls(path) if want_walls else None
+    cached = cached_product(path, lambda p: (load_voxels(p), load_walls(p) if want_walls else None),
+                     force)
+    if cached is not None:
+        image, walls = cached
         result.reused["voxels"] = True
     else:
         v = cfg.voxels
@@ -203,8 +205,8 @@ def _stage_flow(cfg, result, hashes, resolved, force, timing):
         for old in result.out_dir.glob(f"flow-{hashes['flow']}*.h5"):
             old.unlink()
     extra = {}
-    if path.exists():
-        flow = load_flow(path)
+    flow = cached_product(path, load_flow, force)
+    if flow is not None:
         result.reused["flow"] = True
     else:
         image = result.image
