@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -107,11 +108,11 @@ def _cmd_flow(args) -> int:
 
 
 def _cmd_info(args) -> int:
-    import h5py
+    from .io.hdf5 import open_product
 
-    with h5py.File(args.file, "r") as f:
+    with open_product(args.file) as f:
         def show(name, obj):
-            kind = "group" if isinstance(obj, h5py.Group) else f"{obj.dtype} {obj.shape}"
+            kind = "group" if not hasattr(obj, "dtype") else f"{obj.dtype} {obj.shape}"
             print(f"/{name}: {kind}")
             for k, v in obj.attrs.items():
                 text = str(v)
@@ -121,7 +122,8 @@ def _cmd_info(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="pipeline", description=__doc__)
+    epilog = "exit status: " + "; ".join(f"{c} {what}" for what, c in EXIT_CODES.items())
+    ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog)
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run the stages of a YAML configuration")
     r.add_argument("config", type=Path)
@@ -161,10 +163,44 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+#: exit status of each kind of failure (printed by ``pipeline --help``)
+EXIT_CODES = {
+    "bad configuration or input (nothing was run)": 2,
+    "file missing, unreadable, not the expected kind, or the disk full": 3,
+    "not enough memory (refused before the work)": 4,
+    "numerical failure (a diverged flow)": 5,
+    "interrupted (finished stages and checkpoints are kept: rerun to resume)": 130,
+    "unexpected error (one line here; the traceback is written to a file)": 1,
+}
+
+
+def _one_line_warnings(message, category, filename, lineno, file=None, line=None):
+    print(f"warning: {message}", file=sys.stderr if file is None else file)
+
+
+def _unexpected(err: BaseException) -> int:
+    import tempfile
+    import traceback
+
+    path = Path(tempfile.gettempdir()) / f"sedflow-traceback-{os.getpid()}.txt"
+    try:
+        path.write_text("".join(traceback.format_exception(err)))
+        where = f"the traceback is in {path}"
+    except OSError:
+        where = "the traceback could not be written"
+    print(f"unexpected error: {type(err).__name__}: {err} ({where}; please report it)",
+          file=sys.stderr)
+    return 1
+
+
 def main(argv=None) -> int:
+    """Run the ``pipeline`` command; every expected failure is one line and an exit code."""
+    import warnings
+
     from .pipeline.config import ConfigError
 
     args = build_parser().parse_args(argv)
+    warnings.showwarning = _one_line_warnings
     try:
         return args.func(args)
     except ConfigError as err:
@@ -173,10 +209,21 @@ def main(argv=None) -> int:
     except ValueError as err:  # invalid input detected by a stage, before it did any work
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except MemoryError as err:
+        print(f"error: not enough memory: {err}", file=sys.stderr)
+        return 4
+    except FloatingPointError as err:
+        print(f"error: numerical failure: {err}", file=sys.stderr)
+        return 5
+    except OSError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print("\ninterrupted: finished stages and checkpoints are kept; run the same command "
               "again to resume", file=sys.stderr)
         return 130
+    except Exception as err:  # noqa: BLE001 - the last resort: one line, traceback to a file
+        return _unexpected(err)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -131,33 +131,38 @@ def test_cli_reads_back_finished_study_without_a_cluster(tiny):
 
 
 def test_bad_point_is_recorded_and_the_others_finish(client, tmp_path):
-    # both bad points validate, and fail at run time: with fill_height 8 R50 the bed is too
-    # thin for the interior region (5 median diameters from floor and top) once deposited;
-    # flow.max_steps below the convergence window is refused by the solver (stage 3)
+    # the bad point validates and fails at run time: with fill_height 8 R50 the bed is too
+    # thin for the interior region (5 median diameters from floor and top) once deposited
     data = {"name": "badpoint", "base": QUICK, "until": "flow", "seeds": [1],
             "vary": {"points": [{"deposition.fill_height": 34},
-                                {"deposition.fill_height": 8},
-                                {"flow.max_steps": 50}]}}
+                                {"deposition.fill_height": 8}]}}
     study = parse_study(data, "badpoint.yaml")
     res = run_study(study, client=client, out_dir=tmp_path, plots=False)
     t = res.table
-    good, thin, short = (t.iloc[i] for i in range(3))
-    assert res.n_failed == 2 and res.n_computed == 3
-    assert good["status"] == "ok" and good["k_m2"] > 0 and good["flow.max_steps"] == 100_000
+    good, thin = (t.iloc[i] for i in range(2))
+    assert res.n_failed == 1 and res.n_computed == 2
+    assert good["status"] == "ok" and good["k_m2"] > 0
     assert thin["status"] == "error" and thin["error_type"] == "ValueError"
     assert "too thin" in thin["error_message"]
+    # the stage the failed realisation finished is kept
     assert len(list((tmp_path / study.realisations[1].subdir).glob("packing-*.h5"))) == 1
-    assert short["status"] == "error" and "max_steps=50" in short["error_message"]
-    # the stages a failed realisation finished keep their figures
-    assert short["porosity"] > 0.3 and short["porosity_voxels"] > 0.3
-    assert math.isnan(short["k_m2"])
+    assert math.isnan(thin["k_m2"])
     a = res.aggregate
-    assert list(a["n_failed"]) == [0, 1, 1] and list(a["k_m2_count"]) == [1, 0, 0]
+    assert list(a["n_failed"]) == [0, 1] and list(a["k_m2_count"]) == [1, 0]
     # a failed realisation is retried by default (the finished one is not), or kept as is
     again = run_study(study, client=client, out_dir=tmp_path, plots=False)
-    assert again.n_computed == 2 and again.n_resumed == 1 and again.n_failed == 2
+    assert again.n_computed == 1 and again.n_resumed == 1 and again.n_failed == 1
     kept = run_study(study, client=client, out_dir=tmp_path, plots=False, retry_failed=False)
-    assert kept.n_computed == 0 and kept.n_failed == 2
+    assert kept.n_computed == 0 and kept.n_failed == 1
+
+
+def test_point_the_solver_would_refuse_is_refused_before_the_study_runs():
+    """flow.max_steps below the convergence window used to fail only at stage 3 of the
+    point's run (after deposition and voxels); validation now refuses it up front."""
+    data = {"name": "short", "base": QUICK, "until": "flow", "seeds": [1],
+            "vary": {"points": [{"deposition.fill_height": 34}, {"flow.max_steps": 50}]}}
+    with pytest.raises(StudyError, match=r"max_steps: 50 must be >= window \(100\)"):
+        parse_study(data, "short.yaml")
 
 
 def test_changed_flow_settings_rerun_only_the_flow(client, tmp_path):

@@ -31,6 +31,7 @@ This module reads artifacts through the io loaders only; it never imports physic
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
@@ -744,10 +745,10 @@ def read_stl(path) -> tuple[np.ndarray, np.ndarray]:
 
 def _kind_of(path: Path) -> str:
     """Which sedflow product an HDF5 file holds (packing, voxels, flow, grains)."""
-    import h5py
+    from .hdf5 import open_product
 
     try:
-        with h5py.File(path, "r") as f:
+        with open_product(path) as f:
             for kind in KINDS:
                 if kind in f and str(f[kind].attrs.get("format", "")).startswith(
                         f"sedflow.{kind}/"):
@@ -822,12 +823,11 @@ def _resolve(source, fmt: str) -> dict[str, Path]:
 
 
 def _read_velocity(path: Path):
-    import h5py
-
     from .flow_h5 import load_flow
+    from .hdf5 import open_product
 
     load_flow(path)  # validates the format
-    with h5py.File(path, "r") as f:
+    with open_product(path) as f:
         return f["flow/velocity"][:] if "velocity" in f["flow"] else None
 
 
@@ -840,7 +840,7 @@ def default_out(source, fmt: str, files: dict) -> Path:
 
 
 def export(source, fmt: str, out=None, pore_value: int | None = None,
-           solid_value: int | None = None) -> list[Path]:
+           solid_value: int | None = None, overwrite: bool = False) -> list[Path]:
     """Export a run folder's product, or one HDF5 product, to ``fmt``.
 
     Parameters
@@ -856,6 +856,9 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
     pore_value, solid_value : int, optional
         Labels for ``raw``, ``tiff`` and ``lbpm`` (default 1 and 0); refused for other
         formats, whose labels are fixed.
+    overwrite : bool
+        Replace existing output files (``--force``); otherwise an existing file is refused.
+        A target that exists but is not a regular file (a device, a socket) is always refused.
 
     Returns
     -------
@@ -880,12 +883,20 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
     target = Path(out) if out is not None else default_out(source, fmt, files)
     if target.is_dir():
         target = target / default_out(source, fmt, files).name
+    elif target.exists() and not target.is_file():
+        raise ValueError(f"out: {str(target)!r} exists and is not a regular file or a folder; "
+                         "give a new path")
     planned = _paths(target, fmt)
     inputs = {p.resolve() for p in files.values()}
     clash = [p for p in planned if p.resolve() in inputs]
     if clash:
         raise ValueError(f"out: {str(clash[0])!r} is an input of this export; choose another "
                          "path (exports never overwrite their sources)")
+    for p in planned:
+        if p.exists() and not p.is_file():
+            raise ValueError(f"out: {str(p)!r} exists and is not a regular file; give a new path")
+        if p.exists() and not overwrite:
+            raise FileExistsError(errno.EEXIST, "exists; pass --force to replace it", str(p))
 
     if fmt == "csv":
         if "packing" in files:
@@ -939,13 +950,14 @@ def add_export_parser(sub) -> None:
                    help="label of pore voxels for raw, tiff, lbpm (default 1)")
     e.add_argument("--solid-value", type=int, default=None,
                    help="label of grain voxels for raw, tiff, lbpm (default 0)")
+    e.add_argument("--force", action="store_true", help="replace existing output files")
     e.set_defaults(func=_cmd_export)
 
 
 def _cmd_export(args) -> int:
     try:
         written = export(args.source, args.format, out=args.out, pore_value=args.pore_value,
-                         solid_value=args.solid_value)
+                         solid_value=args.solid_value, overwrite=args.force)
     except ImportError as err:
         raise ValueError(str(err)) from err
     for p in written:

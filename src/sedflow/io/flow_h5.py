@@ -12,10 +12,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import h5py
 import numpy as np
 
-from .hdf5 import artifact_group, atomic_h5, store, write_provenance
+from .hdf5 import artifact_group, atomic_h5, open_product, store, write_provenance
 
 FLOW_FORMAT = "sedflow.flow/1"
 
@@ -45,7 +44,7 @@ def save_flow(result, path: str | Path, config: dict | None = None,
 def load_flow(path: str | Path) -> dict:
     """Read the attributes of a flow file as a dict (numbers, strings, arrays)."""
     path = Path(path)
-    with h5py.File(path, "r") as f:
+    with open_product(path) as f:
         g = artifact_group(f, path, "flow", FLOW_FORMAT, "flow file")
         out = {}
         for k, v in g.attrs.items():

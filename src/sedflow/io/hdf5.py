@@ -108,6 +108,23 @@ def store(group: h5py.Group, name: str, data, compress: bool = False, **options)
     return group.create_dataset(name, data=data, fletcher32=True, **options)
 
 
+def open_product(path: str | Path) -> h5py.File:
+    """Open an HDF5 product for reading; a missing path, a directory or a file that is not
+    HDF5 raise an ``OSError`` that names the path and says what was expected."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(errno.ENOENT, "no such file (expected a sedflow HDF5 product)",
+                                str(path))
+    if not path.is_file():
+        raise IsADirectoryError(errno.EISDIR, "not a regular file (expected a sedflow HDF5 "
+                                "product)", str(path))
+    try:
+        return h5py.File(path, "r")
+    except OSError as err:
+        raise OSError(errno.EIO, f"cannot be read as HDF5 ({err}); if it is a cached product, "
+                      "rerun with --force to recompute it", str(path)) from None
+
+
 def write_provenance(group: h5py.Group, fmt: str, config: dict | None, seed: int | None):
     """Attach format, resolved config (JSON), seed and provenance attributes to ``group``."""
     group.attrs["format"] = fmt
@@ -158,7 +175,7 @@ def load_packing(path: str | Path):
     from ..deposition.packing import Box, Packing
 
     path = Path(path)
-    with h5py.File(path, "r") as f:
+    with open_product(path) as f:
         g = artifact_group(f, path, "packing", PACKING_FORMAT, "packing file")
         a = g.attrs
         return Packing(
@@ -183,7 +200,7 @@ def write_checkpoint(path, centres, radii, contacts, drop_index, counters, n_dro
 
 def read_checkpoint(path) -> dict:
     """Read a deposition checkpoint written by :func:`write_checkpoint`."""
-    with h5py.File(path, "r") as f:
+    with open_product(path) as f:
         if f.attrs.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{path}: not a sedflow deposition checkpoint")
         out = {k: f[k][:] for k in ("centres", "radii", "contacts", "drop_index", "counters")}

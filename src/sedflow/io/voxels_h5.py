@@ -43,10 +43,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import h5py
 import numpy as np
 
-from .hdf5 import artifact_group, atomic_h5, store, write_provenance
+from .hdf5 import artifact_group, atomic_h5, open_product, store, write_provenance
 
 VOXELS_FORMAT = "sedflow.voxels/1"
 GRAINS_FORMAT = "sedflow.grains/1"
@@ -106,7 +105,7 @@ def load_walls(path: str | Path):
     from ..grains.walls import WallLinks
 
     path = Path(path)
-    with h5py.File(path, "r") as f:
+    with open_product(path) as f:
         g = artifact_group(f, path, "voxels", VOXELS_FORMAT, "voxel image")
         if "walls" not in g:
             return None
@@ -122,7 +121,7 @@ def load_voxels(path: str | Path):
     from ..grains.voxelize import VoxelImage
 
     path = Path(path)
-    with h5py.File(path, "r") as f:
+    with open_product(path) as f:
         g = artifact_group(f, path, "voxels", VOXELS_FORMAT, "voxel image")
         a = g.attrs
         sf = g["solid_fraction"][:] if "solid_fraction" in g else None
@@ -167,7 +166,7 @@ def load_grains(path: str | Path):
     from ..grains.mappings import Grains
 
     path = Path(path)
-    with h5py.File(path, "r") as f:
+    with open_product(path) as f:
         g = artifact_group(f, path, "grains", GRAINS_FORMAT, "grains file")
         a = g.attrs
         seed = int(a["grains_seed"])

@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import socket
+import sys
 import warnings
 from pathlib import Path
 
-__all__ = ["CorruptProductWarning", "cached_product"]
+from filelock import FileLock, Timeout
+
+__all__ = ["CorruptProductWarning", "cached_product", "run_folder_lock"]
+
+LOCK_NAME = ".sedflow.lock"
 
 
 class CorruptProductWarning(UserWarning):
@@ -24,3 +32,30 @@ def cached_product(path: Path, load, force: bool):
                       CorruptProductWarning, stacklevel=3)
         path.unlink(missing_ok=True)
         return None
+
+
+@contextlib.contextmanager
+def run_folder_lock(folder: Path, wait: bool = True):
+    """Hold the run folder's lock (``filelock``) for the duration of a run.
+
+    A second run into the same folder waits (saying which process holds it) and then reuses
+    what the first computed, instead of computing everything twice; ``wait=False`` raises
+    ``filelock.Timeout`` instead.
+    """
+    lock = FileLock(folder / LOCK_NAME)
+    owner = folder / f"{LOCK_NAME}.owner"
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        if not wait:
+            raise
+        holder = owner.read_text().strip() if owner.exists() else "another process"
+        print(f"{folder}: in use by {holder}; waiting for it to finish", file=sys.stderr)
+        lock.acquire()
+    try:
+        owner.write_text(f"process {os.getpid()} on {socket.gethostname()}\n")
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            owner.unlink()
+        lock.release()

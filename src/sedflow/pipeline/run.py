@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from .config import RunConfig
-from .products import cached_product
+from .products import cached_product, run_folder_lock
 
 STAGES = ("packing", "voxels", "flow")
 CACHE_VERSION = "2"  # 2: voxels products carry the exact wall fractions
@@ -81,6 +81,11 @@ def run(cfg: RunConfig, out_dir: str | Path | None = None, until: str = "flow",
     check_resources(cfg, cfg.name)  # refuse what cannot fit before any work
     out = Path(out_dir) if out_dir is not None else Path(cfg.output.dir.format(name=cfg.name))
     out.mkdir(parents=True, exist_ok=True)
+    with run_folder_lock(out):
+        return _run_stages(cfg, out, until, force)
+
+
+def _run_stages(cfg: RunConfig, out: Path, until: str, force: bool) -> RunResult:
     hashes = stage_hashes(cfg)
     files, reused, timing = {}, {}, {}
     resolved = cfg.model_dump(mode="json")

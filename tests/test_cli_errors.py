@@ -1,0 +1,112 @@
+"""Every expected failure of the ``pipeline`` command is one line and a distinct exit code."""
+
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sedflow.cli import EXIT_CODES, main
+from sedflow.pipeline.products import run_folder_lock
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _err_lines(capsys):
+    return [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+
+
+@pytest.mark.parametrize("argv, code, text", [
+    (["info", "/nonexistent/x.h5"], 3, "no such file (expected a sedflow HDF5 product)"),
+    (["info", "{tmp}"], 3, "not a regular file"),
+    (["info", "{readme}"], 3, "cannot be read as HDF5"),
+    (["flow", "{readme}"], 3, "cannot be read as HDF5"),
+    (["export", "{readme}", "--format", "raw"], 2, "is not a readable HDF5 file"),
+])
+def test_file_errors_are_one_line(tmp_path, capsys, argv, code, text):
+    argv = [a.format(tmp=tmp_path, readme=ROOT / "README.md") for a in argv]
+    assert main(argv) == code
+    lines = _err_lines(capsys)
+    assert len(lines) == 1 and text in lines[0] and "Traceback" not in lines[0]
+
+
+def test_diverged_flow_and_memory_refusal_have_their_codes(monkeypatch, capsys, tmp_path):
+    """(The failures themselves are tested where they arise; here only their CLI form.)"""
+    import sedflow.cli as cli
+
+    def boom(args):
+        raise FloatingPointError("the flow diverged at step 200 (|u| = nan)")
+
+    monkeypatch.setattr(cli, "_cmd_flow", boom)  # the parser is built inside main()
+    assert main(["flow", str(tmp_path / "x.h5")]) == 5
+    assert "numerical failure: the flow diverged" in _err_lines(capsys)[0]
+
+    def refuse(args):
+        raise MemoryError("permeability() needs an estimated 40 GiB but only 8 GiB is "
+                          "available")
+
+    monkeypatch.setattr(cli, "_cmd_flow", refuse)
+    assert main(["flow", str(tmp_path / "x.h5")]) == 4
+    assert "not enough memory: permeability() needs" in _err_lines(capsys)[0]
+
+
+def test_unexpected_error_is_one_line_and_a_traceback_file(monkeypatch, capsys, tmp_path):
+    import sedflow.cli as cli
+
+    def bug(args):
+        return {}["missing"]
+
+    monkeypatch.setattr(cli, "_cmd_info", bug)
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    assert main(["info", "x.h5"]) == EXIT_CODES[
+        "unexpected error (one line here; the traceback is written to a file)"]
+    (line,) = _err_lines(capsys)
+    assert line.startswith("unexpected error: KeyError: 'missing'")
+    trace = next(tmp_path.glob("sedflow-traceback-*.txt")).read_text()
+    assert "Traceback" in trace and "bug" in trace
+
+
+def test_export_refuses_to_overwrite_and_non_regular_targets(tmp_path, capsys):
+    from sedflow.grains.voxelize import VoxelImage
+    from sedflow.io.voxels_h5 import save_voxels
+
+    img = VoxelImage(alpha=np.ones((4, 4, 4), np.uint8), voxel_size=1e-4, origin=(0, 0, 0), region="box",
+                     periodic=(True, True, False))
+    src = save_voxels(img, tmp_path / "voxels-aaaa.h5")
+    out = tmp_path / "o.raw"
+    assert main(["export", str(src), "--format", "raw", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["export", str(src), "--format", "raw", "--out", str(out)]) == 3
+    assert "exists; pass --force to replace it" in _err_lines(capsys)[0]
+    assert main(["export", str(src), "--format", "raw", "--out", str(out), "--force"]) == 0
+    capsys.readouterr()
+    assert main(["export", str(src), "--format", "raw", "--out", "/dev/null"]) == 2
+    assert "exists and is not a regular file" in _err_lines(capsys)[0]
+    assert not Path("/dev/null.raw").exists()
+
+
+def test_second_run_into_a_locked_folder_waits_and_says_who_holds_it(tmp_path):
+    release = threading.Event()
+
+    def hold():
+        with run_folder_lock(tmp_path):
+            release.wait(30)
+
+    t = threading.Thread(target=hold)
+    t.start()
+    time.sleep(0.3)
+    code = ("import sys; from pathlib import Path; "
+            "from sedflow.pipeline.products import run_folder_lock\n"
+            f"with run_folder_lock(Path({str(tmp_path)!r})):\n    print('got it')")
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(2.0)
+    assert p.poll() is None  # still waiting
+    release.set()
+    out, err = p.communicate(timeout=60)
+    t.join()
+    assert "got it" in out
+    assert f"{tmp_path}: in use by process " in err and "waiting for it to finish" in err
