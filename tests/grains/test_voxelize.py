@@ -129,3 +129,23 @@ def test_box_and_interior_regions(small_bed):
 def test_invalid_arguments_raise(small_bed, kw, match):
     with pytest.raises(ValueError, match=match):
         void_indicator(map_grains(small_bed), **kw)
+
+
+def test_periodic_box_with_unequal_sides_gets_a_voxel_size_dividing_both():
+    """The voxel size of ``voxels_per_radius`` was snapped to lx only, so a periodic box with
+    lx != ly was refused (ly / h not an integer); both sides are divided exactly now."""
+    lx, ly, r = 0.01, 0.015, 1e-3
+    g = map_grains(make_packing([[5e-3, 5e-3, 2e-3]], [r], lx, ly))
+    im = void_indicator(g, voxels_per_radius=3.3, region=((0, 0, 0), (lx, ly, 4e-3)))
+    nx, ny, _ = im.shape
+    assert im.periodic == (True, True, False)
+    assert nx * im.voxel_size == pytest.approx(lx, rel=1e-12)
+    assert ny * im.voxel_size == pytest.approx(ly, rel=1e-12)
+    assert 2 * ny == 3 * nx and abs(r / im.voxel_size - 3.3) < 0.2  # nearest even count: 32
+    assert nx == 32
+    # incommensurate sides (ratio sqrt 2): no cubic grid divides both; a clear refusal
+    g2 = map_grains(make_packing([[5e-3, 5e-3, 2e-3]], [r], lx, lx * math.sqrt(2)))
+    with pytest.raises(ValueError, match="no voxel size near .* divides both periodic box "
+                                         "sides"):
+        void_indicator(g2, voxels_per_radius=3.3, region=((0, 0, 0), (lx, lx * math.sqrt(2),
+                                                                     4e-3)))

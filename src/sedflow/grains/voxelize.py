@@ -125,6 +125,32 @@ def _resolve_region(grains: Grains, region):
     return "explicit", lo, hi
 
 
+def _snap_to_periods(h0: float, periods: list[float]) -> float:
+    """The voxel size nearest ``h0`` that divides every periodic side exactly.
+
+    With one periodic side, ``side / round(side / h0)``; with two, the voxel counts must also
+    be in the sides' ratio, so counts within -20/+25 % of ``side / h0`` are searched for one
+    whose partner count is an integer (to 1e-6).
+    """
+    if not periods:
+        return h0
+    first = periods[0]
+    n0 = max(1, round(first / h0))
+    if len(periods) == 1:
+        return first / n0
+    ratio = periods[1] / first
+    lo, hi = max(1, math.floor(0.8 * first / h0)), max(1, math.ceil(1.25 * first / h0))
+    for n in sorted(range(lo, hi + 1), key=lambda k: abs(k - first / h0)):
+        m = ratio * n
+        if abs(m - round(m)) <= 1e-6 * m:
+            return first / n
+    raise ValueError(
+        f"voxels_per_radius: no voxel size near {h0:.6g} m divides both periodic box sides "
+        f"({periods[0]:.6g} m and {periods[1]:.6g} m; cubic voxels need their ratio to be a "
+        "ratio of voxel counts): make the sides commensurate (e.g. 10 and 15 median radii), "
+        "or give voxels.voxel_size with a region that is not the whole period")
+
+
 def _grid(grains, kind, lo, hi, voxel_size, voxels_per_radius):
     """Voxel size, image shape and periodic flags for the region."""
     if (voxel_size is None) == (voxels_per_radius is None):
@@ -141,11 +167,8 @@ def _grid(grains, kind, lo, hi, voxel_size, voxels_per_radius):
     else:
         if not (isinstance(voxels_per_radius, (int, float)) and voxels_per_radius > 0):
             raise ValueError(f"voxels_per_radius: {voxels_per_radius!r} must be > 0")
-        h = grains.median_radius() / float(voxels_per_radius)
-        for a in (0, 1):  # snap to the first periodic period
-            if periodic[a]:
-                h = period[a] / max(1, round(period[a] / h))
-                break
+        h = _snap_to_periods(grains.median_radius() / float(voxels_per_radius),
+                             [period[a] for a in (0, 1) if periodic[a]])
     shape = []
     for a in range(3):
         ext = hi[a] - lo[a]
