@@ -43,6 +43,10 @@ def _print_summary(res) -> None:
         if "links_n_boundary_links" in f:
             rows.append(("wall scheme", f"{f.get('wall_scheme')}: {f['links_n_fallback_links']}"
                                         f" of {f['links_n_boundary_links']} links halfway"))
+        if not f.get("percolates", True):
+            rows.append(("percolates", f"no: {f.get('reason')}"))
+        if f.get("notes"):
+            rows.append(("flow notes", str(f["notes"])))
         for key in ("k_m2", "k_darcy", "converged", "kozeny_carman_m2"):
             if key in f:
                 rows.append((key, f"{f[key]:.4g}" if isinstance(f[key], float) else str(f[key])))
@@ -99,6 +103,8 @@ def _cmd_flow(args) -> int:
     out = args.out or args.image.with_name(f"flow-{args.direction}-{args.image.stem}.h5")
     save_flow(res, out, config={"flow_cli": {k: str(v) for k, v in vars(args).items()
                                              if k != "func"}})
+    if not res.percolates:
+        print(f"no percolating pore path: {res.reason}")
     print(f"k = {res.k_m2:.4g} m^2 = {res.k_darcy:.4g} darcy ({args.direction}), "
           f"converged {res.converged} after {res.steps} steps; {res.boundary_note}; walls "
           f"{res.wall_scheme} ({res.links.get('n_fallback_links', 0)} of "

@@ -66,6 +66,7 @@ class FlowResult:
     wall_scheme: str = "halfway"
     mirror: str = "doubled"
     links: dict = field(default_factory=dict)
+    notes: str = ""  # set-up warnings (BGK far from its exact tau, a very thin image), "; "
     convergence_error: tuple = ()
     velocity: np.ndarray | None = field(default=None, repr=False)
     history: np.ndarray | None = field(default=None, repr=False)

@@ -234,7 +234,11 @@ def permeability(
     n_sample = a.size * factor
     porosity = float(a.mean()) if a.size else 0.0
     check_memory(a, bnd, dtype, return_velocity, walls, mirror, initial_velocity is not None)
+    notes = _input_notes(a.shape, collision, tau)
+    for msg in notes:
+        warnings.warn(msg, RuntimeWarning, stacklevel=2)
     common = dict(
+        notes="; ".join(notes),
         direction=direction,
         voxel_size=voxel_size,
         porosity=porosity,
@@ -451,6 +455,26 @@ def _body_force(domain, nu, force, symmetric) -> float:
             f"<= {MA_LIMIT * cs * 2 * nu / radius**2:.3g}"
         )
     return force
+
+
+#: BGK's halfway walls sit where TRT's do only at Lambda = (tau - 1/2)^2 = 3/16
+TAU_BGK_EXACT = 0.5 + math.sqrt(3.0) / 4.0
+
+
+def _input_notes(shape, collision, tau) -> list[str]:
+    """Warnings about the run's set-up that do not stop it (kept in ``FlowResult.notes``)."""
+    notes = []
+    if collision == "bgk" and abs(tau - TAU_BGK_EXACT) > 0.02:
+        notes.append(f"BGK at tau={tau:g}: its permeability depends on tau (the bounce-back wall "
+                     f"position is viscosity-dependent; exact only near tau = "
+                     f"{TAU_BGK_EXACT:.3f}, e.g. far below TRT's at tau = 0.51); use "
+                     "collision='trt'")
+    thin = [f"{'xyz'[ax]} ({n} voxel{'s' if n > 1 else ''})" for ax, n in enumerate(shape)
+            if n < 3]
+    if thin:
+        notes.append(f"the image is very thin along {', '.join(thin)}: the flow there is not "
+                     "resolved and k is a lattice artefact")
+    return notes
 
 
 def _warn(converged, out, tol, re_max, ma_max) -> None:
