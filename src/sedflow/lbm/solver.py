@@ -18,13 +18,12 @@ from .checkpoint import fingerprint, load_checkpoint, remove_checkpoint, save_ch
 from .lattice import CS2
 from .links import DomainWalls, domain_walls
 from .memory import bytes_per_node, check_memory, memory_estimate
+from .notes import MA_LIMIT, setup_notes, warn_run
 from .result import DARCY, VELOCITY_DEFINITION, FlowResult
 from .stepping import Problem, run_direction
 
 __all__ = ["DARCY", "FlowResult", "permeability", "memory_estimate", "VELOCITY_DEFINITION"]
 
-RE_LIMIT = 0.1
-MA_LIMIT = 0.05
 _DIRECTIONS = ("x", "y", "z", "xyz")
 _COLLISIONS = ("trt", "bgk")
 _WALL_SCHEMES = ("halfway", "interpolated")
@@ -234,7 +233,7 @@ def permeability(
     n_sample = a.size * factor
     porosity = float(a.mean()) if a.size else 0.0
     check_memory(a, bnd, dtype, return_velocity, walls, mirror, initial_velocity is not None)
-    notes = _input_notes(a.shape, collision, tau)
+    notes = setup_notes(a.shape, collision, tau)
     for msg in notes:
         warnings.warn(msg, RuntimeWarning, stacklevel=2)
     common = dict(
@@ -331,7 +330,7 @@ def permeability(
 
     converged = all(out["conv"])
     re_max, ma_max = max(out["re"]), max(out["ma"])
-    _warn(converged, out, tol, re_max, ma_max)
+    warn_run(converged, out, tol, re_max, ma_max)
     if velocity is not None:
         velocity = velocity[0] if direction != "xyz" else np.stack(
             [velocity[run_axes.index(ax)] if perc[ax] else np.zeros_like(velocity[0])
@@ -455,44 +454,6 @@ def _body_force(domain, nu, force, symmetric) -> float:
             f"<= {MA_LIMIT * cs * 2 * nu / radius**2:.3g}"
         )
     return force
-
-
-#: BGK's halfway walls sit where TRT's do only at Lambda = (tau - 1/2)^2 = 3/16
-TAU_BGK_EXACT = 0.5 + math.sqrt(3.0) / 4.0
-
-
-def _input_notes(shape, collision, tau) -> list[str]:
-    """Warnings about the run's set-up that do not stop it (kept in ``FlowResult.notes``)."""
-    notes = []
-    if collision == "bgk" and abs(tau - TAU_BGK_EXACT) > 0.02:
-        notes.append(f"BGK at tau={tau:g}: its permeability depends on tau (the bounce-back wall "
-                     f"position is viscosity-dependent; exact only near tau = "
-                     f"{TAU_BGK_EXACT:.3f}, e.g. far below TRT's at tau = 0.51); use "
-                     "collision='trt'")
-    thin = [f"{'xyz'[ax]} ({n} voxel{'s' if n > 1 else ''})" for ax, n in enumerate(shape)
-            if n < 3]
-    if thin:
-        notes.append(f"the image is very thin along {', '.join(thin)}: the flow there is not "
-                     "resolved and k is a lattice artefact")
-    return notes
-
-
-def _warn(converged, out, tol, re_max, ma_max) -> None:
-    if not converged:
-        warnings.warn(
-            f"LBM run not converged after {max(out['steps'])} steps (estimated remaining error "
-            f"{max(out['err']):.3g} >= tol {tol}); the permeability is reported as NaN (last "
-            "estimate in tensor_last_lu)",
-            RuntimeWarning,
-            stacklevel=3,
-        )
-    if re_max > RE_LIMIT or ma_max > MA_LIMIT:
-        warnings.warn(
-            f"flow is outside the Stokes regime: Re = {re_max:.3g} (limit {RE_LIMIT}), "
-            f"Ma = {ma_max:.3g} (limit {MA_LIMIT}); reduce force",
-            RuntimeWarning,
-            stacklevel=3,
-        )
 
 
 def _velocity_on_sample(ff, prob, fvec, nodes, shape, sample_shape) -> np.ndarray:
