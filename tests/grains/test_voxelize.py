@@ -39,6 +39,38 @@ def test_kernel_matches_brute_force(maps):
     assert np.count_nonzero(im.alpha != ref) == 0
 
 
+@pytest.mark.parametrize("s", [2, 4])
+def test_supersampled_fraction_matches_brute_force(s):
+    """Partial volume with s^3 sub-voxel centres: the solid fraction of every voxel is the
+    brute-force fraction of its sub-centres inside a grain (exact counts), and alpha is the
+    majority vote with the voxel centre breaking ties."""
+    rng = np.random.default_rng(7)
+    n = 10
+    c = rng.random((n, 3)) * [0.01, 0.01, 0.005] + [0, 0, 0.002]
+    p = make_packing(c, rng.uniform(6e-4, 1.4e-3, n), 0.01, 0.01, "periodic")
+    g = map_grains(p, [Trigonometric(c_range=(-0.15, 0.15)), Inflate(1.05)], seed=2)
+    im = void_indicator(g, voxel_size=g.lx / 20, region=((0, 0, 0), (g.lx, g.ly, g.top())),
+                        supersample=s, return_solid_fraction=True)
+    h = im.voxel_size
+    sub = (np.arange(s) + 0.5) / s - 0.5  # sub-centre offsets in voxel units
+    centres = [im.coordinates(a) for a in range(3)]
+    X, Y, Z = np.meshgrid(*centres, indexing="ij")
+    count = np.zeros(im.shape, np.int64)
+    for ox in sub:
+        for oy in sub:
+            for oz in sub:
+                pts = np.stack([(X + ox * h).ravel(), (Y + oy * h).ravel(),
+                                (Z + oz * h).ravel()], axis=1)
+                inside = np.zeros(len(pts), bool)
+                for i in range(g.n_grains):
+                    inside |= g.contains(pts, i)
+                count += inside.reshape(im.shape)
+    np.testing.assert_array_equal(im.solid_fraction, (count / s**3).astype(np.float32))
+    centre_solid = _brute_alpha(g, im) == 0
+    majority = np.where(2 * count == s**3, centre_solid, 2 * count > s**3)
+    np.testing.assert_array_equal(im.alpha, np.where(majority, 0, 1))
+
+
 def test_single_sphere_volume_converges():
     r = 1e-3
     p = make_packing([[5.0137e-3, 4.9822e-3, 5.0291e-3]], [r], 0.01, 0.01, "walls")
