@@ -99,7 +99,7 @@ def permeability(
     voxel_size: float,
     direction: str = "z",
     *,
-    tau: float = 1.0,
+    tau: float = 0.6,
     collision: str = "trt",
     magic: float = 3.0 / 16.0,
     dtype: str = "float32",
@@ -127,7 +127,10 @@ def permeability(
     direction : {"z", "x", "y", "xyz"}
         Force (and permeability) direction; ``"xyz"`` runs the three and returns the full tensor.
     tau : float
-        Symmetric relaxation time (> 0.5); kinematic viscosity ``nu = (tau - 1/2) / 3``.
+        Symmetric relaxation time (> 0.5); kinematic viscosity ``nu = (tau - 1/2) / 3``. With
+        TRT the steady k does not depend on it, the steps do: 0.6 needs the fewest on dense
+        (sedimented) beds, about 2.4x fewer than 1.0; loose beds (porosity >= 0.6) prefer
+        ~1.0 (docs/lbm.md, "Time to a converged permeability").
     collision : {"trt", "bgk"}
         TRT with ``(tau - 1/2)(tau_minus - 1/2) = magic``, or BGK (``tau_minus = tau``).
     magic : float
