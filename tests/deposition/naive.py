@@ -55,3 +55,29 @@ def support_reactions(packing, i):
     n = np.array(normals, dtype=float).T
     lam, *_ = np.linalg.lstsq(n, np.array([0.0, 0.0, 1.0]), rcond=None)
     return lam, np.linalg.norm(n @ lam - np.array([0.0, 0.0, 1.0]))
+
+
+def periodic_images(centres, radii, lx, ly, periodic):
+    """Centres and radii of every grain and, in a periodic box, its 8 lateral neighbours' images
+    (enough when the box is wider than 4 x the largest radius)."""
+    if not periodic:
+        return np.asarray(centres, float), np.asarray(radii, float)
+    sh = np.array([(i * lx, j * ly, 0.0) for i in (-1, 0, 1) for j in (-1, 0, 1)])
+    return (centres[None] + sh[:, None]).reshape(-1, 3), np.tile(radii, 9)
+
+
+def landing_height(centres, radii, q, R, lx, ly, periodic):
+    """Height where a sphere of radius R falling vertically from centre q first touches a grain
+    (any periodic image) or the floor, by testing every grain.
+
+    A grain touching at the start with its centre below q is an immediate contact (height
+    q[2]); one touching at its equator (centre within 1e-7 R of q's height: a contact just
+    released) is passed, as the kernel does.
+    """
+    c, r = periodic_images(centres, radii, lx, ly, periodic)
+    d = R + r
+    h2 = (c[:, 0] - q[0]) ** 2 + (c[:, 1] - q[1]) ** 2
+    ok = h2 < d * d
+    top = c[ok, 2] + np.sqrt(d[ok] ** 2 - h2[ok])  # upper point of the vertical chord
+    top = top[(top <= q[2] + 1e-9 * d[ok]) & (q[2] - c[ok, 2] > 1e-7 * R)]
+    return max(R, float(np.minimum(top, q[2]).max()) if top.size else R)

@@ -76,14 +76,42 @@ def test_fill_height_stops_at_the_first_grain_reaching_it():
     assert tops[-1] >= 15.0 and np.all(tops[:-1] < 15.0)
 
 
+def _naive_pairs(p, gap_tol):
+    """Every pair i < j with |c_i - c_j| <= (r_i + r_j)(1 + gap_tol), O(N^2), minimum image."""
+    c, r, b = p.centres, p.radii, p.box
+    pairs = set()
+    for j in range(1, p.n_grains):
+        d = c[:j] - c[j]
+        if b.periodic:
+            d = min_image(d, b.lx, b.ly)
+        rs = r[:j] + r[j]
+        pairs |= {(int(i), j) for i in np.flatnonzero(np.linalg.norm(d, axis=1) - rs
+                                                       <= gap_tol * rs)}
+    return pairs
+
+
 def test_monodisperse_bulk_porosity_and_coordination():
     # Pilotti (1998) Table II: 0.418; Visscher & Bolsterli (1972) sequential deposition ~0.42.
-    # Each grain adds three supports, so exact-contact coordination is 6 in the bulk.
+    # Each grain adds three supports, so exact-contact coordination is 6 in the bulk: measured
+    # 6.00024 on this packing; 1e-3 is 4 x that deviation.
     p = deposit(Grading.monodisperse(1.0), Box(16.0, 16.0), n_grains=9000, seed=1)
     s = p.summary()
     assert 0.41 <= s["porosity"] <= 0.43
-    assert s["coordination_exact"] == pytest.approx(6.0, abs=0.05)
-    assert s["coordination_gap"] >= s["coordination_exact"]
+    assert s["coordination_exact"] == pytest.approx(6.0, abs=1e-3)
+    # The gap coordination (cKDTree search) against a naive O(N^2) count of the pairs within
+    # gap_tol on the same packing: the same pair set (26951 pairs here) and the same mean over
+    # the interior grains, exactly.
+    gap = s["gap_tol"]
+    naive = _naive_pairs(p, gap)
+    assert set(map(tuple, p.contact_pairs(gap).tolist())) == naive
+    count = np.bincount(np.array(sorted(naive)).ravel(), minlength=p.n_grains)
+    inside = p._in_region(p.interior())
+    assert s["coordination_gap"] == count[inside].mean()  # 6.0133
+    assert s["max_contacts_gap"] == count[inside].max()
+    # every exact contact (a recorded support) is a pair at zero gap: measured 2.5e-14 of
+    # r_i + r_j (round-off of heights up to 250 R), so 1e-13
+    exact = set(map(tuple, p.contact_pairs(0.0).tolist()))
+    assert exact <= _naive_pairs(p, 1e-13)
 
 
 def test_mixtures_match_pilotti_table2(table1, table2):
