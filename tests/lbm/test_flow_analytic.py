@@ -51,7 +51,9 @@ def test_square_duct():
     r = permeability(duct(a), 1e-6, "x", boundary="periodic", tol=1e-7, progress=False)
     k = r.k_lu * (a + 2) ** 2 / a**2
     assert r.converged
-    assert abs(k / (SQUARE_DUCT * a**2) - 1) < 0.02
+    # measured +9.1e-4 (tau 0.6) and +9.3e-4 (tau 1.0): halfway bounce-back at 32 nodes across
+    # (the corner flow is not resolved); the reference is given to 1.4e-5. Tolerance 3e-3.
+    assert abs(k / (SQUARE_DUCT * a**2) - 1) < 3e-3
 
 
 # one-sphere periodic cells at sphere diameter ~16 voxels (the D >= 32 study runs in
@@ -81,13 +83,18 @@ def test_sphere_array_sangani_acrivos(phi):
 
 
 def test_isotropy_of_tensor():
-    # centred sphere: the voxel image has cubic symmetry, so the tensor must be isotropic
-    r = permeability(_sphere(0.216), 1e-6, "xyz", boundary="periodic", tol=1e-7, progress=False)
+    # centred sphere: the voxel image has cubic symmetry, so the tensor must be isotropic. In
+    # float64 the three runs are the same computation up to the axis permutation: measured
+    # diagonal spread 0 (bit for bit, same steps) and off-diagonal 4.9e-18 of k, round-off;
+    # tolerances 1e-15 and 2e-17. (float32 spreads the diagonal by 2.5e-7 at tau 0.6 and 6.8e-8
+    # at tau 1.0: storage round-off, which also makes each direction stop at other steps.)
+    r = permeability(_sphere(0.216), 1e-6, "xyz", boundary="periodic", tol=1e-7, progress=False,
+                     dtype="float64")
     t = r.tensor_lu
     d = np.diag(t)
     assert r.converged and t.shape == (3, 3)
-    assert np.ptp(d) / d.mean() < 5e-3
-    assert np.abs(t - np.diag(d)).max() / d.mean() < 1e-2
+    assert np.ptp(d) / d.mean() < 1e-15
+    assert np.abs(t - np.diag(d)).max() / d.mean() < 2e-17
     assert np.allclose(r.tensor_m2, t * 1e-12)
     assert r.k_lu == pytest.approx(d.mean())
 
@@ -109,13 +116,18 @@ def test_viscosity_independence_trt_and_bgk_dependence():
     kw = dict(boundary="periodic", tol=1e-8, progress=False, dtype="float64")
     trt = [permeability(img, 1.0, "x", tau=t, **kw).k_lu for t in (0.6, 1.0, 1.5)]
     bgk = [permeability(img, 1.0, "x", tau=t, collision="bgk", **kw).k_lu for t in (0.6, 1.5)]
-    assert (max(trt) - min(trt)) / np.mean(trt) < 1e-3
-    assert abs(bgk[1] / bgk[0] - 1) > 1e-2
+    # TRT at fixed Lambda with halfway bounce-back: k independent of tau; measured spread 6.1e-9,
+    # the convergence tol (1e-8) of each run bounds it by 2e-8
+    assert (max(trt) - min(trt)) / np.mean(trt) < 2e-8
+    # BGK: the wall slip depends on tau; measured 23 % between tau 0.6 and 1.5
+    assert abs(bgk[1] / bgk[0] - 1) > 0.1
 
 
 def test_float32_matches_float64():
+    # measured 9.0e-7 at tau 0.6 (the default) and 5.7e-6 at tau 1.0: float32 storage
+    # round-off, which depends on tau; tau pinned, tolerance 4e-6 (4.5 x)
     img = _sphere(0.125)
-    kw = dict(boundary="periodic", tol=1e-8, progress=False)
+    kw = dict(boundary="periodic", tol=1e-8, progress=False, tau=0.6)
     k32 = permeability(img, 1.0, "x", dtype="float32", **kw).k_lu
     k64 = permeability(img, 1.0, "x", dtype="float64", **kw).k_lu
-    assert abs(k32 / k64 - 1) < 1e-4
+    assert abs(k32 / k64 - 1) < 4e-6

@@ -27,8 +27,11 @@ def test_tensor_with_one_blocked_direction():
                      dtype="float64")
     assert r.tensor_lu[1, 1] == 0.0 and np.all(r.tensor_lu[:, 1] == 0.0)
     assert "normal to y" in r.reason
-    assert r.tensor_lu[0, 0] == pytest.approx(r.tensor_lu[2, 2], rel=1e-5)
-    assert r.tensor_lu[0, 0] == pytest.approx((81 / 12 + 1 / 24) * 9 / 10, rel=1e-4)
+    # x and z see the same geometry: measured 5.5e-16 (tau 0.6) apart, round-off; 2e-15
+    assert r.tensor_lu[0, 0] == pytest.approx(r.tensor_lu[2, 2], rel=2e-15)
+    # the discrete TRT channel value: measured 5.5e-9 (tau 0.6), 1.7e-10 (tau 1.0) off, within
+    # the run's convergence tol 1e-8, which is the tolerance
+    assert r.tensor_lu[0, 0] == pytest.approx((81 / 12 + 1 / 24) * 9 / 10, rel=1e-8)
 
 
 def test_units_and_attrs(tmp_path):
@@ -48,19 +51,64 @@ def test_units_and_attrs(tmp_path):
     assert "superficial" in r.velocity_definition
 
 
-def test_mirror_default_on_z():
-    a = np.ones((1, 10, 6), dtype=np.uint8)
+def _constricted_channel():
+    """Channel between a wall normal to y, varying along z: an off-centre obstacle and a
+    constriction near the top z face (a z-invariant image passes any mirror rule)."""
+    a = np.ones((4, 12, 14), dtype=np.uint8)
     a[:, 0, :] = 0
-    r = permeability(a, 1.0, "z", tol=1e-9, progress=False, dtype="float64")
+    a[1:3, 3:9, 10:13] = 0
+    a[:, 8:, 12:] = 0
+    return a
+
+
+@pytest.mark.parametrize("direction", ["z", "x"])
+def test_mirror_default_on_z(direction):
+    # z is mirrored by default; the reference is the explicitly reflected image (the image and
+    # its mirror image stacked along z) run with plain periodic boundaries.
+    a = _constricted_channel()
+    doubled = np.concatenate([a, a[:, :, ::-1]], axis=2)
+    i = "xyz".index(direction)
+    # (1) the same number of steps (1000, not converged): the half domain must reproduce the
+    # doubled domain's evolution. Measured: k 2.2e-16 relative, velocity equal (float32
+    # storage); tolerances 1e-12 (float64 round-off) and 1e-10 of the largest velocity.
+    kw = dict(tol=1e-15, max_steps=1000, progress=False, dtype="float64", return_velocity=True)
+    with pytest.warns(RuntimeWarning, match="not converged"):
+        r = permeability(a, 1.0, direction, **kw)
+        ref = permeability(doubled, 1.0, direction, boundary="periodic", **kw)
     assert r.boundary == ("periodic", "periodic", "mirror")
     assert "mirrored" in r.boundary_note and "symmetry planes" in r.boundary_note
     assert r.mirror == "half" and r.n_pore == int(a.sum())
-    rd = permeability(a, 1.0, "z", tol=1e-9, progress=False, dtype="float64", mirror="doubled")
-    assert rd.n_pore == 2 * int(a.sum()) and rd.k_lu == pytest.approx(r.k_lu, rel=1e-12)
-    rp = permeability(a, 1.0, "z", boundary="periodic", tol=1e-9, progress=False,
-                      dtype="float64")
-    assert "periodic wrap" in rp.boundary_note
-    assert r.k_lu == pytest.approx(rp.k_lu, rel=1e-5)
+    assert "periodic wrap" in ref.boundary_note
+    assert r.tensor_last_lu[i, i] == pytest.approx(ref.tensor_last_lu[i, i], rel=1e-12)
+    vmax = np.abs(ref.velocity).max()
+    assert np.abs(r.velocity - ref.velocity[..., :a.shape[2]]).max() <= 1e-10 * vmax
+    # (2) converged to tol = 1e-9: measured 2.6e-10 (z: the half run stops at 1700 steps, the
+    # doubled one at 1500, see the xfail below) and 0 (x); tolerance the convergence tol
+    kw = dict(tol=1e-9, progress=False, dtype="float64")
+    r = permeability(a, 1.0, direction, **kw)
+    ref = permeability(doubled, 1.0, direction, boundary="periodic", **kw)
+    assert r.converged and ref.converged
+    assert r.k_lu == pytest.approx(ref.k_lu, rel=1e-9)
+    # the geometry is sensitive to the rule: wrapping z instead of mirroring it changes k by
+    # 5.5 % (z) and 31 % (x)
+    rp = permeability(a, 1.0, direction, boundary="periodic", **kw)
+    assert abs(rp.k_lu / ref.k_lu - 1) > 0.03
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "mirror='half' with the force along the mirrored axis: the mean velocity of the half domain "
+    "keeps the transverse components that cancel over the doubled domain (here u_y, k_zz = "
+    "0.604: tensor_lu[1, 2] = -0.112 vs 2e-18 doubled), and they enter the stopping rule (1700 vs "
+    "1500 steps at tau 0.6); to fix in src/sedflow/lbm"))
+def test_mirror_half_tensor_column_and_stop_match_the_doubled_domain():
+    a = _constricted_channel()
+    doubled = np.concatenate([a, a[:, :, ::-1]], axis=2)
+    kw = dict(tol=1e-9, progress=False, dtype="float64")
+    r = permeability(a, 1.0, "z", **kw)
+    ref = permeability(doubled, 1.0, "z", boundary="periodic", **kw)
+    k = ref.k_lu
+    np.testing.assert_allclose(r.tensor_lu[:, 2], ref.tensor_lu[:, 2], rtol=0, atol=1e-12 * k)
+    assert r.steps == ref.steps
 
 
 def test_velocity_field():
@@ -79,10 +127,12 @@ def test_velocity_field():
     assert v.shape == (3, *a.shape) and v.dtype == np.float32
     assert np.all(v[:, a == 0] == 0)
     # superficial velocity definition: sum over fluid nodes / all voxels
+    # measured 1.2e-7 (tau 0.6; 0 at tau 1.0): the float32 storage of the field; 5e-7
     k = r.nu * v[0].sum() / a.size / r.force
-    assert k == pytest.approx(r.k_lu, rel=1e-5)
+    assert k == pytest.approx(r.k_lu, rel=5e-7)
     prof = v[0, 0, 1:-1, 0]
-    assert np.allclose(prof, prof[::-1], rtol=1e-5) and prof.argmax() in (3, 4)
+    # symmetric about the channel's middle: measured exactly; rtol 1e-6 (float32 storage)
+    assert np.allclose(prof, prof[::-1], rtol=1e-6, atol=0) and prof.argmax() in (3, 4)
 
 
 def test_not_converged_is_not_a_permeability():

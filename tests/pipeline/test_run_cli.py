@@ -24,7 +24,27 @@ def quick_run(tmp_path_factory):
     return out, first
 
 
-def test_quick_run_outputs_are_physical_and_reread(quick_run):
+@pytest.fixture(scope="module")
+def reference_k(quick_run):
+    """k [m^2] of the stored voxel image (and its stored wall fractions) computed here with
+    ``sedflow.lbm.permeability`` directly, float64 and tol 1e-8, with the exact wall fractions
+    ("interpolated") and with halfway bounce-back."""
+    from sedflow.io.voxels_h5 import load_voxels, load_walls
+    from sedflow.lbm import permeability
+
+    out, _ = quick_run
+    vox = next(out.glob("voxels-*.h5"))
+    image, walls = load_voxels(vox), load_walls(vox)
+    assert walls is not None
+    kw = dict(boundary=tuple("periodic" if p else "mirror" for p in image.periodic),
+              dtype="float64", tol=1e-8, progress=False)
+    ks = {scheme: permeability(image.alpha, image.voxel_size, "z", walls=w, **kw)
+          for scheme, w in (("interpolated", walls), ("halfway", None))}
+    assert all(r.converged for r in ks.values())
+    return {scheme: r.k_m2 for scheme, r in ks.items()}
+
+
+def test_quick_run_outputs_are_physical_and_reread(quick_run, reference_k):
     out, first = quick_run
     s = json.loads((out / "summary.json").read_text())
     p, v, f = s["packing"], s["voxels"], s["flow"]
@@ -32,8 +52,14 @@ def test_quick_run_outputs_are_physical_and_reread(quick_run):
     assert 0.38 < p["porosity"] < 0.44
     assert abs(v["porosity_voxels"] - p["porosity"]) < 0.02  # 3 voxels per radius
     assert f["converged"] and f["percolates"]
-    # Kozeny-Carman: measured packs lie within a factor ~1.5 of it (lbm_analytic.md)
+    # Kozeny-Carman: measured packs lie within a factor ~1.5 of it (lbm_analytic.md); a loose
+    # physical sanity check only (1.22 here)
     assert 1 / 2 < f["k_m2"] / f["kozeny_carman_m2"] < 2
+    # the pipeline's k against an independent permeability() run on the stored image: measured
+    # 8.7e-7 (tau 0.6; 3.7e-6 at tau 1.0), within the pipeline's convergence tol (1e-5 in
+    # quick.yaml), the tolerance; halfway walls would be 5.7 % off
+    assert f["k_m2"] == pytest.approx(reference_k["interpolated"], rel=1e-5)
+    assert f["wall_scheme"] == "interpolated"
     assert f["mach"] < 0.05 and f["reynolds"] < 0.1
     for stage in ("packing", "voxels", "flow"):
         files = list(out.glob(f"{stage}-*.h5"))
@@ -75,13 +101,22 @@ def test_validate(tmp_path):
     assert r.returncode == 0 and "valid" in r.stdout
 
 
-def test_flow_command_on_a_voxel_file_matches_the_pipeline(quick_run, tmp_path):
+@pytest.mark.parametrize("scheme", ["interpolated", "halfway"])
+def test_flow_command_on_a_voxel_file(quick_run, reference_k, tmp_path, scheme):
+    # The CLI's own reading of a voxel file (voxel size, boundaries from the periodic flags,
+    # the stored wall fractions unless --wall-scheme halfway) against permeability() called
+    # here on the same arrays. (The former check, CLI vs pipeline with the same tolerance,
+    # compared two calls of the same solver with the same arguments.) float64, tol 1e-7:
+    # measured 1.1e-7 (interpolated: the run stopped at an estimated remaining error of 9.8e-8)
+    # and 5.7e-8 (halfway); tolerance 3e-7. The two schemes differ by 5.7 %.
     out, _ = quick_run
     vox = next(out.glob("voxels-*.h5"))
-    r = _pipeline("flow", vox, "--tol", "1e-5", "--out", tmp_path / "f.h5")
+    extra = ["--wall-scheme", "halfway"] if scheme == "halfway" else []
+    r = _pipeline("flow", vox, "--dtype", "float64", "--tol", "1e-7", "--out", tmp_path / "f.h5",
+                  *extra)
     assert r.returncode == 0, r.stderr[-2000:]
     from sedflow.io.flow_h5 import load_flow
 
-    k_cli = load_flow(tmp_path / "f.h5")["k_m2"]
-    k_run = load_flow(next(out.glob("flow-*.h5")))["k_m2"]
-    assert k_cli == pytest.approx(k_run, rel=1e-6)  # same image, solver and tolerance
+    f = load_flow(tmp_path / "f.h5")
+    assert f["wall_scheme"] == scheme
+    assert f["k_m2"] == pytest.approx(reference_k[scheme], rel=3e-7)
