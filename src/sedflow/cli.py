@@ -127,6 +127,40 @@ def _cmd_info(args) -> int:
     return 0
 
 
+def _add_export_parser(sub) -> None:
+    """``pipeline export``: a run's voxels or spheres for external codes (io.export)."""
+    from .io.formats import FORMATS
+
+    e = sub.add_parser(
+        "export", help="export a run's voxels or spheres for external codes",
+        description="Export a run folder's voxel image (or its sphere list for csv), or a "
+        "single sedflow HDF5 product, for an external code. See docs/exports.md.")
+    e.add_argument("source", help="run folder or HDF5 product (voxels-*.h5, packing-*.h5)")
+    e.add_argument("--format", required=True, choices=FORMATS, dest="format")
+    e.add_argument("--out", type=Path,
+                   help="main output file or folder (default: RUN_DIR/exports/ or beside "
+                   "the source file)")
+    e.add_argument("--pore-value", type=int, default=None,
+                   help="label of pore voxels for raw, tiff, lbpm (default 1)")
+    e.add_argument("--solid-value", type=int, default=None,
+                   help="label of grain voxels for raw, tiff, lbpm (default 0)")
+    e.add_argument("--force", action="store_true", help="replace existing output files")
+    e.set_defaults(func=_cmd_export)
+
+
+def _cmd_export(args) -> int:
+    from .io.export import export
+
+    try:
+        written = export(args.source, args.format, out=args.out, pore_value=args.pore_value,
+                         solid_value=args.solid_value, overwrite=args.force)
+    except ImportError as err:
+        raise ValueError(str(err)) from err
+    for p in written:
+        print(p)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     epilog = "exit status: " + "; ".join(f"{c} {what}" for what, c in EXIT_CODES.items())
     ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog)
@@ -162,10 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="list the datasets and provenance of an HDF5 product")
     i.add_argument("file", type=Path)
     i.set_defaults(func=_cmd_info)
-    from .io.export import add_export_parser
     from .pipeline.sweep import add_sweep_parser
 
-    add_export_parser(sub)
+    _add_export_parser(sub)
     add_sweep_parser(sub)
     return ap
 

@@ -1,0 +1,99 @@
+"""Palabos porous-media geometry: ASCII 0/1/2 labels and a JSON sidecar."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ._common import _check_image, _meta, _paths, _write_bytes, _write_text
+
+
+def palabos_labels(alpha: np.ndarray, periodic=(False, False, False)) -> np.ndarray:
+    """Classify voxels for Palabos: 0 fluid, 1 bounce-back, 2 inert interior solid.
+
+    A solid voxel is 1 when any of its 26 neighbours is fluid, 2 otherwise. Across a
+    periodic axis the neighbourhood wraps; beyond a non-periodic face the outside counts as
+    fluid, so solid voxels on such a face are bounce-back (the inlet/outlet layers a
+    simulation adds there touch them).
+
+    Parameters
+    ----------
+    alpha : (nx, ny, nz) uint8
+        1 pore, 0 grain (not modified).
+    periodic : 3 bools
+        Periodic axes (x, y, z).
+
+    Returns
+    -------
+    (nx, ny, nz) uint8
+    """
+    alpha = np.asarray(alpha)
+    if alpha.ndim != 3:
+        raise ValueError(f"alpha: must be 3-D, got shape {alpha.shape}")
+    if len(tuple(periodic)) != 3:
+        raise ValueError(f"periodic: {periodic!r} must be 3 flags (x, y, z)")
+    fluid = alpha.astype(bool)
+    pad = fluid
+    for ax, per in enumerate(periodic):
+        width = [(0, 0)] * 3
+        width[ax] = (1, 1)
+        pad = np.pad(pad, width, mode="wrap") if per else np.pad(pad, width,
+                                                                 constant_values=True)
+    near = np.zeros_like(fluid)
+    nx, ny, nz = fluid.shape
+    for dx in range(3):
+        for dy in range(3):
+            for dz in range(3):
+                near |= pad[dx:dx + nx, dy:dy + ny, dz:dz + nz]
+    out = np.full(fluid.shape, 2, np.uint8)
+    out[near] = 1
+    out[fluid] = 0
+    return out
+
+
+def export_palabos(image, path) -> list[Path]:
+    """Write the Palabos ASCII geometry (0 fluid, 1 bounce-back, 2 inert solid) + a JSON note.
+
+    Parameters
+    ----------
+    image : VoxelImage
+    path : path
+        ``X.dat`` or ``X``; ``X.dat`` and ``X.json`` are written.
+
+    Returns
+    -------
+    list of Path
+        ``[X.dat, X.json]``.
+
+    Notes
+    -----
+    Palabos reads the file with ``plb_ifstream >> MultiScalarField3D<int>(nx, ny, nz)``,
+    which fills the field in its storage order: x slowest, z fastest. The file therefore
+    holds ``labels[ix, iy, iz]`` in C order, one whitespace-separated digit per voxel, one
+    z-row per line. The format has no header: nx, ny, nz and the voxel size are given to the
+    Palabos program (command line or XML); ``X.json`` records them with the labels.
+    """
+    alpha = _check_image(image)
+    dat, note = _paths(path, "palabos")
+    labels = palabos_labels(alpha, image.periodic)
+    nx, ny, nz = labels.shape
+    buf = np.full((nx * ny, 2 * nz), ord(" "), np.uint8)
+    buf[:, 0::2] = labels.reshape(nx * ny, nz) + ord("0")
+    buf[:, -1] = ord("\n")
+    _write_bytes(dat, buf.tobytes())
+    meta = dict(_meta(image), format="Palabos ASCII geometry",
+                axis_order="x slowest, z fastest (C order of labels[ix, iy, iz])",
+                labels={"0": "fluid (pore)", "1": "bounce-back solid (touches fluid, "
+                        "26-neighbourhood)", "2": "inert interior solid (no dynamics)"},
+                counts={str(k): int(np.count_nonzero(labels == k)) for k in (0, 1, 2)},
+                byte_order="ASCII text", data_file=dat.name)
+    _write_text(note, json.dumps(meta, indent=2) + "\n")
+    return [dat, note]
+
+
+def read_palabos(path, shape) -> np.ndarray:
+    """Read a Palabos ASCII geometry back as ``labels[ix, iy, iz]`` (x slowest in the file)."""
+    data = np.array(Path(path).read_text().split(), dtype=np.uint8)
+    return data.reshape(tuple(shape))
