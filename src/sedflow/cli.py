@@ -161,6 +161,87 @@ def _cmd_export(args) -> int:
     return 0
 
 
+def _add_sweep_parser(sub) -> None:
+    """``pipeline sweep``: a study on dask.distributed (pipeline.study)."""
+    from .pipeline.study.spec import UNTIL
+
+    s = sub.add_parser(
+        "sweep", help="run a study (many realisations) on dask.distributed",
+        description="Run every realisation of a study file (base configuration x varied keys "
+                    "x seeds) on a Dask cluster; finished realisations are read back, not "
+                    "recomputed. Format: docs/studies.md.")
+    s.add_argument("study", type=Path, help="study YAML file")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a value of the base configuration (repeatable)")
+    s.add_argument("--out", type=Path, help="study folder (default: output of the study)")
+    s.add_argument("--until", choices=UNTIL, help="last stage (default: until of the study)")
+    s.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="use an existing Dask scheduler instead of a local cluster")
+    s.add_argument("--workers", type=int, help="local cluster worker processes (default: cores)")
+    s.add_argument("--numba-threads", type=int,
+                   help="Numba threads per worker (default: cores // workers)")
+    s.add_argument("--dashboard-address", default=":8787",
+                   help="local cluster dashboard address (default :8787; ':0' any free port)")
+    s.add_argument("--skip-failed", action="store_true",
+                   help="do not rerun realisations recorded as failed")
+    s.add_argument("--no-plots", action="store_true", help="write the tables only")
+    s.add_argument("--dry-run", action="store_true",
+                   help="validate and list the realisations (done / to run), run nothing")
+    s.set_defaults(func=_cmd_sweep)
+
+
+def _cmd_sweep(args) -> int:
+    from .pipeline.study.execute import read_result, run_study
+    from .pipeline.study.spec import load_study
+
+    study = load_study(args.study, args.set or [])
+    if args.until and args.until != study.until:
+        study = _with_until(study, args.until)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers: {args.workers} must be >= 1")
+    out = args.out or study.out_dir
+    if args.dry_run:
+        n_done = sum(read_result(r, out.resolve()) is not None for r in study.realisations)
+        print(f"{args.study}: valid; {len(study.points)} points x {len(study.seeds)} seeds = "
+              f"{len(study.realisations)} realisations ({n_done} already finished) -> {out}")
+        for r in study.realisations:
+            print(f"  {r.subdir}")
+        return 0
+
+    def log(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    res = run_study(study, scheduler=args.scheduler, workers=args.workers,
+                    numba_threads=args.numba_threads, out_dir=out,
+                    retry_failed=not args.skip_failed, progress=True, plots=not args.no_plots,
+                    dashboard_address=args.dashboard_address, log=log)
+    n = len(res.table)
+    print(f"\nstudy {study.name}: {n} realisations ({res.n_computed} run now, "
+          f"{res.n_resumed} read back), {res.n_failed} failed  ->  {res.out_dir}")
+    for key in ("results_csv", "results_parquet", "aggregate_csv", "aggregate_parquet"):
+        print(f"  {res.files[key]}")
+    for key, path in res.files.items():
+        if key.startswith("plot_"):
+            print(f"  {path}")
+    for _, r in res.table[res.table["status"] != "ok"].iterrows():
+        print(f"  FAILED {r['point']} seed {r['seed']}: {r['error_type']}: {r['error_message']}")
+    return 1 if res.n_failed else 0
+
+
+def _with_until(study, until: str):
+    """The study with another last stage (``--until``): realisations and expected hashes."""
+    import dataclasses
+
+    from .pipeline.config import RunConfig
+    from .pipeline.study.spec import _expected_hash
+
+    reals = []
+    for r in study.realisations:
+        cfg = RunConfig.model_validate(r.config)
+        reals.append(dataclasses.replace(r, until=until, hash=_expected_hash(cfg, until)))
+    return dataclasses.replace(study, until=until, realisations=tuple(reals))
+
+
 def build_parser() -> argparse.ArgumentParser:
     epilog = "exit status: " + "; ".join(f"{c} {what}" for what, c in EXIT_CODES.items())
     ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog)
@@ -196,10 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="list the datasets and provenance of an HDF5 product")
     i.add_argument("file", type=Path)
     i.set_defaults(func=_cmd_info)
-    from .pipeline.sweep import add_sweep_parser
-
     _add_export_parser(sub)
-    add_sweep_parser(sub)
+    _add_sweep_parser(sub)
     return ap
 
 
