@@ -6,7 +6,7 @@ rolling on the grains with the stage 1 physics, until it reaches the floor or co
 the floor (Pilotti reports 0.89 for one path in his uniform sample).
 
 The path is recorded by the stage 1 kernel itself (``settle_grain`` of
-:mod:`sedflow.deposition._settle` with a path buffer): the test sphere obeys exactly the
+:mod:`sedflow.deposition.settling` with a path buffer): the test sphere obeys exactly the
 physics the packing was built with.
 """
 
@@ -17,7 +17,8 @@ import math
 
 import numpy as np
 
-from ..deposition._settle import (
+from ..deposition.octree import MAX_DEPTH, LooseOctree
+from ..deposition.settling import (
     CYCLING,
     FLOOR,
     MAX_EVENTS,
@@ -26,7 +27,6 @@ from ..deposition._settle import (
     settle_grain,
     work_buffers,
 )
-from ..deposition.octree import MAX_DEPTH, LooseOctree
 
 
 @dataclasses.dataclass(frozen=True)
