@@ -110,3 +110,23 @@ def test_second_run_into_a_locked_folder_waits_and_says_who_holds_it(tmp_path):
     t.join()
     assert "got it" in out
     assert f"{tmp_path}: in use by process " in err and "waiting for it to finish" in err
+
+
+def test_version_module_entry_and_json_info(tmp_path):
+    import sedflow
+
+    out = subprocess.run([sys.executable, "-m", "sedflow", "--version"], capture_output=True,
+                         text=True, check=True).stdout
+    assert out.strip() == f"sedflow {sedflow.__version__}"
+    from sedflow.grains.voxelize import VoxelImage
+    from sedflow.io.voxels_h5 import save_voxels
+
+    img = VoxelImage(alpha=np.ones((4, 4, 4), np.uint8), voxel_size=1e-4, origin=(0, 0, 0),
+                     region="box", periodic=(True, True, False))
+    src = save_voxels(img, tmp_path / "voxels-aaaa.h5")
+    info = subprocess.run([sys.executable, "-m", "sedflow", "info", str(src), "--json"],
+                          capture_output=True, text=True, check=True).stdout
+    import json
+
+    d = json.loads(info)
+    assert d["/voxels/alpha"]["shape"] == [4, 4, 4] and d["/voxels"]["kind"] == "group"

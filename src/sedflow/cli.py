@@ -1,4 +1,5 @@
-"""The ``pipeline`` command: run, validate, info."""
+"""The ``pipeline`` command: run, validate, flow, info, export, sweep (every sub-command is
+wired here)."""
 
 from __future__ import annotations
 
@@ -116,14 +117,24 @@ def _cmd_flow(args) -> int:
 def _cmd_info(args) -> int:
     from .io.hdf5 import open_product
 
+    entries = {}
     with open_product(args.file) as f:
-        def show(name, obj):
-            kind = "group" if not hasattr(obj, "dtype") else f"{obj.dtype} {obj.shape}"
-            print(f"/{name}: {kind}")
-            for k, v in obj.attrs.items():
-                text = str(v)
-                print(f"    @{k} = {text[:100]}{'...' if len(text) > 100 else ''}")
-        f.visititems(show)
+        def collect(name, obj):
+            entry = {"kind": "group"} if not hasattr(obj, "dtype") else {
+                "kind": "dataset", "dtype": str(obj.dtype), "shape": list(obj.shape)}
+            entry["attrs"] = {k: (v.tolist() if hasattr(v, "tolist") else v)
+                              for k, v in obj.attrs.items()}
+            entries[f"/{name}"] = entry
+        f.visititems(collect)
+    if args.json:
+        print(json.dumps(entries, indent=2, default=str))
+        return 0
+    for name, e in entries.items():
+        what = "group" if e["kind"] == "group" else f"{e['dtype']} {tuple(e['shape'])}"
+        print(f"{name}: {what}")
+        for k, v in e["attrs"].items():
+            text = str(v)
+            print(f"    @{k} = {text[:100]}{'...' if len(text) > 100 else ''}")
     return 0
 
 
@@ -242,9 +253,24 @@ def _with_until(study, until: str):
     return dataclasses.replace(study, until=until, realisations=tuple(reals))
 
 
+EXAMPLES = """examples:
+  pipeline run configs/mixtureD.yaml                  the main job: packing, voxels, k, report
+  pipeline run configs/quick.yaml --set flow.tau=0.8  override any key
+  pipeline validate configs/quick.yaml                check a file, print the memory estimate
+  pipeline flow runs/quick/voxels-<hash>.h5           k of a stored image
+  pipeline info runs/quick/flow-<hash>.h5 --json      datasets and provenance of a product
+  pipeline export runs/quick --format raw             voxels for another code (docs/exports.md)
+  pipeline sweep configs/studies/tiny.yaml            a study on Dask (docs/studies.md)"""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    epilog = "exit status: " + "; ".join(f"{c} {what}" for what, c in EXIT_CODES.items())
-    ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog)
+    from . import __version__
+
+    epilog = (EXAMPLES + "\n\nexit status:\n"
+              + "\n".join(f"  {c:>3}  {what}" for what, c in EXIT_CODES.items()))
+    ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"sedflow {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run the stages of a YAML configuration")
     r.add_argument("config", type=Path)
@@ -276,6 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.set_defaults(func=_cmd_flow)
     i = sub.add_parser("info", help="list the datasets and provenance of an HDF5 product")
     i.add_argument("file", type=Path)
+    i.add_argument("--json", action="store_true", help="print the structure as JSON")
     i.set_defaults(func=_cmd_info)
     _add_export_parser(sub)
     _add_sweep_parser(sub)
@@ -334,6 +361,10 @@ def main(argv=None) -> int:
     except FloatingPointError as err:
         print(f"error: numerical failure: {err}", file=sys.stderr)
         return 5
+    except BrokenPipeError:  # the reader went away (``pipeline info X | head``): quietly stop
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except OSError as err:
         print(f"error: {err}", file=sys.stderr)
         return 3

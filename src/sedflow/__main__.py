@@ -1,0 +1,7 @@
+"""``python -m sedflow`` is the ``pipeline`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
