@@ -29,7 +29,7 @@ deposition:              # stage 1: sedimentation (Pilotti 1998, section 2)
   # fill_height: 50      # ... or once a grain's top reaches this height
   # fill_unit: median_radius   # m | median_radius, for fill_height
   # search_step: null    # octree search piece length [m]; speed only, never the result
-  progress: true         # progress bar
+  progress: null         # progress bar: null = only in a terminal; true/false force it
 
 mapping:                 # stage 2a: grain mappings, applied in this order (each kind at most once)
   - stretch: {n: 1.0, m: 1.0, p: 1.2}          # eq. (6): X = n x, Y = m y, Z = p z
@@ -58,7 +58,7 @@ flow:                    # stage 3: D3Q19 lattice-Boltzmann permeability
   window: 100            # steps per convergence check
   max_steps: 100000      # a run that has not converged by then is reported as not converged
   save_velocity: true    # keep the velocity field (report, VTK export)
-  progress: true
+  progress: null         # as above (SEDFLOW_PROGRESS=0 or pipeline --quiet: never)
   wall_scheme: interpolated  # interpolated: exact grain surfaces (CLI bounce-back, needs
                          # voxels.supersample 1) | halfway: walls midway between voxel centres
   resolutions: null      # e.g. [3, 4, 6]: voxels per median radius of a resolution ladder; the

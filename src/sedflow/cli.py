@@ -99,7 +99,7 @@ def _cmd_flow(args) -> int:
                          "(a bare image); use --wall-scheme halfway or auto")
     res = permeability(image.alpha, image.voxel_size, direction=args.direction, tau=args.tau,
                        collision=args.collision, dtype=args.dtype, tol=args.tol,
-                       max_steps=args.max_steps, boundary=boundary, progress=True,
+                       max_steps=args.max_steps, boundary=boundary, progress=None,
                        return_velocity=args.velocity, walls=walls)
     out = args.out or args.image.with_name(f"flow-{args.direction}-{args.image.stem}.h5")
     save_flow(res, out, config={"flow_cli": {k: str(v) for k, v in vars(args).items()
@@ -224,7 +224,7 @@ def _cmd_sweep(args) -> int:
 
     res = run_study(study, scheduler=args.scheduler, workers=args.workers,
                     numba_threads=args.numba_threads, out_dir=out,
-                    retry_failed=not args.skip_failed, progress=True, plots=not args.no_plots,
+                    retry_failed=not args.skip_failed, progress=None, plots=not args.no_plots,
                     dashboard_address=args.dashboard_address, log=log)
     n = len(res.table)
     print(f"\nstudy {study.name}: {n} realisations ({res.n_computed} run now, "
@@ -271,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--version", action="version", version=f"sedflow {__version__}")
+    ap.add_argument("--quiet", "-q", action="store_true",
+                    help="no progress bars (same as SEDFLOW_PROGRESS=0; bars are shown only "
+                         "when stderr is a terminal anyway)")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run the stages of a YAML configuration")
     r.add_argument("config", type=Path)
@@ -346,6 +349,8 @@ def main(argv=None) -> int:
     from .pipeline.config import ConfigError
 
     args = build_parser().parse_args(argv)
+    if args.quiet:
+        os.environ["SEDFLOW_PROGRESS"] = "0"
     warnings.showwarning = _one_line_warnings
     try:
         return args.func(args)

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from .._interrupt import StopFlag
+from .._progress import bar as progress_bar
+from .._progress import show_progress
 from ..grading import Grading
 from . import _settle
 from .octree import MAX_DEPTH, LooseOctree, morton_order
@@ -211,7 +213,7 @@ def _check_box(box: Box, r_max: float) -> None:
 
 
 def deposit(grading: Grading, box: Box, n_grains: int | None = None,
-            fill_height: float | None = None, seed: int = 0, progress: bool = False,
+            fill_height: float | None = None, seed: int = 0, progress: bool | None = None,
             checkpoint: str | Path | None = None, resume: bool = True,
             config: dict | None = None, search_step: float | None = None) -> Packing:
     """Sediment grains of the given grading into ``box`` (Pilotti 1998, section 2).
@@ -230,7 +232,8 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
     seed : int
         Seed of all random numbers.
     progress : bool
-        Show a progress bar (tqdm).
+        Progress bar: None (default) in a terminal or notebook only, True/False force it;
+        ``SEDFLOW_PROGRESS=0/1`` overrides (:mod:`sedflow._progress`).
     checkpoint : path, optional
         HDF5 file written when the run is interrupted (Ctrl-C) and read on the next call with
         the same arguments when ``resume`` is true; removed once the run completes.
@@ -270,11 +273,8 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
         elapsed0 = ck["seconds"]
 
     bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_grains, initial=dep.n, unit="grain", desc="deposition",
-                   dynamic_ncols=True)
+    if show_progress(progress):
+        bar = progress_bar(total=n_grains, initial=dep.n, unit="grain", desc="deposition")
     dep.warm_up()  # the reported time excludes the JIT compilation
     t0 = time.perf_counter()
     block_k = -1

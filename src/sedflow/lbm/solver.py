@@ -112,7 +112,7 @@ def permeability(
     mirror: str = "half",
     initial_velocity=None,
     initial_k: float | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     return_velocity: bool = False,
     checkpoint=None,
 ) -> FlowResult:
@@ -176,7 +176,8 @@ def permeability(
     initial_k : float
         Permeability guess (m^2) that sets the scale of ``initial_velocity`` (required with it).
     progress : bool
-        Show a tqdm bar with the error estimate and MLUPS.
+        tqdm bar with the error estimate and MLUPS: None (default) in a terminal or notebook
+        only, True/False force it; ``SEDFLOW_PROGRESS=0/1`` overrides.
     return_velocity : bool
         Return the velocity (lattice units, float32, shape (3, nx, ny, nz), or (3, 3, nx, ny, nz)
         for ``"xyz"``, first index the force direction) on the sample grid.

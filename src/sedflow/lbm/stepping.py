@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._interrupt import StopFlag
+from .._progress import bar as progress_bar
+from .._progress import show_progress
 from . import _kernels as K
 from .checkpoint import save_checkpoint
 from .convergence import TailEstimate
@@ -40,7 +42,7 @@ class Problem:
     tol: float
     window: int
     max_steps: int
-    progress: bool
+    progress: bool | None
     initial: np.ndarray | None = None  # (3, n) node velocities of the start (None: rest)
 
 
@@ -117,11 +119,9 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
         steps, prev, tail, hist = 0, None, TailEstimate(tol=prob.tol), []
     stp = _Stepper(prob, fvec, ff, ax)
     bar = None
-    if prob.progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=prob.max_steps, initial=steps, desc=f"LBM {name}", unit="step",
-                   leave=False)
+    if show_progress(prob.progress):
+        bar = progress_bar(total=prob.max_steps, initial=steps, desc=f"LBM {name}", unit="step",
+                           leave=False)
     res, err, conv, ma = math.inf, math.inf, False, 0.0
     U = np.asarray(prev) if prev is not None else np.zeros(3)
     t0 = time.perf_counter()

@@ -125,7 +125,7 @@ class DepositionConfig(_Section):
     fill_height: Positive | None = None
     fill_unit: Literal["m", "median_radius"] = "m"
     search_step: Positive | None = None
-    progress: bool = True
+    progress: bool | None = None  # None: a bar in a terminal only (SEDFLOW_PROGRESS overrides)
 
     @model_validator(mode="after")
     def _amount(self):
@@ -210,7 +210,7 @@ class FlowConfig(_Section):
     window: Annotated[int, Field(ge=2, le=INT64_MAX, multiple_of=2)] = 100
     max_steps: Count = 100_000
     save_velocity: bool = True
-    progress: bool = True
+    progress: bool | None = None  # None: a bar in a terminal only (SEDFLOW_PROGRESS overrides)
     wall_scheme: Literal["interpolated", "halfway"] = "interpolated"
     resolutions: list[Positive] | None = None
     extrapolation_order: Annotated[float, Field(gt=0, le=4)] = 2.0

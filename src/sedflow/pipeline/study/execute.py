@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..._progress import show_progress
 from ..config import parse_config
 from .plots import plot_study
 from .spec import RESULT_FILE, RESULT_VERSION, Realisation, Study
@@ -233,7 +234,8 @@ def read_result(real: Realisation, study_dir: Path) -> dict | None:
 def run_study(study: Study, *, client=None, scheduler: str | None = None,
               workers: int | None = None, numba_threads: int | None = None,
               out_dir: str | Path | None = None, retry_failed: bool = True,
-              progress: bool = False, plots: bool = True, dashboard_address: str | None = ":0",
+              progress: bool | None = False, plots: bool = True,
+              dashboard_address: str | None = ":0",
               log=None) -> StudyResult:
     """Run every realisation of ``study`` not already finished, then write tables and plots.
 
@@ -331,7 +333,8 @@ def _compute(study, study_dir, pending, rows, client, scheduler, workers, numba_
                                 pure=False, retries=0)
             futures[fut] = i
         bar = tqdm(total=len(study.realisations), initial=len(rows), unit="realisation",
-                   desc=f"study {study.name}", disable=not progress, dynamic_ncols=True)
+                   desc=f"study {study.name}", disable=not show_progress(progress),
+                   dynamic_ncols=True)
         for fut in as_completed(list(futures)):
             i = futures[fut]
             try:
