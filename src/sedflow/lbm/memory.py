@@ -1,5 +1,5 @@
 """Memory of a flow run: bytes per pore node, the peak estimate made before anything is built,
-and the refusal of a run that does not fit (``MemAvailable``)."""
+and the refusal of a run that does not fit (available memory from psutil)."""
 
 from __future__ import annotations
 
@@ -13,15 +13,14 @@ __all__ = ["LINK_MAPPING_BYTES", "bytes_per_node", "check_memory", "mem_availabl
 
 
 def mem_available() -> int | None:
-    """``MemAvailable`` of /proc/meminfo in bytes, or None where it cannot be read."""
+    """Memory available to a new allocation without swapping, in bytes (psutil, any OS; Linux's
+    ``MemAvailable``), or None where it cannot be read."""
     try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
+        import psutil
+
+        return int(psutil.virtual_memory().available)
+    except Exception:  # noqa: BLE001 - psutil absent or unsupported platform: no refusal
         return None
-    return None
 
 
 def bytes_per_node(n: int, dtype: str) -> int:
@@ -79,7 +78,7 @@ def check_memory(a, bnd, dtype, return_velocity, walls, mirror, started) -> None
         raise MemoryError(
             f"permeability() needs an estimated {need / 2**30:.2f} GiB (image {a.shape}, "
             f"{int(np.count_nonzero(a))} pore voxels, {dtype}, mirror={mirror!r}) but only "
-            f"{avail / 2**30:.2f} GiB is available (MemAvailable); crop the image"
+            f"{avail / 2**30:.2f} GiB is available; crop the image"
             + (" or use dtype='float32'" if dtype == "float64" else "")
         )
 

@@ -197,7 +197,7 @@ def permeability(
     ValueError
         Bad arguments (the message names the parameter and the allowed values).
     MemoryError
-        The estimated memory exceeds MemAvailable (the message gives the estimate).
+        The estimated memory exceeds the available memory (psutil; the message gives both).
     FloatingPointError
         The run diverged (NaN/Inf or Mach blow-up).
     """

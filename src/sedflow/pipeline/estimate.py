@@ -136,7 +136,7 @@ def check_resources(cfg: RunConfig, source: str = "<config>") -> ResourceEstimat
     if avail is not None and est.peak_bytes > avail:
         raise ConfigError(
             f"{source}: this run needs an estimated {est.peak_bytes / 2**30:.3g} GiB but "
-            f"{avail / 2**30:.3g} GiB is available (MemAvailable):\n  "
+            f"{avail / 2**30:.3g} GiB is available:\n  "
             + "\n  ".join(est.lines()[:-1])
             + "\n  reduce deposition.n_grains / fill_height or the box, voxels_per_radius, "
               "or voxels.max_height")
