@@ -1,4 +1,5 @@
-"""The ``pipeline`` command: run, validate, info."""
+"""The ``pipeline`` command: run, validate, flow, info, export, sweep (every sub-command is
+wired here)."""
 
 from __future__ import annotations
 
@@ -98,7 +99,7 @@ def _cmd_flow(args) -> int:
                          "(a bare image); use --wall-scheme halfway or auto")
     res = permeability(image.alpha, image.voxel_size, direction=args.direction, tau=args.tau,
                        collision=args.collision, dtype=args.dtype, tol=args.tol,
-                       max_steps=args.max_steps, boundary=boundary, progress=True,
+                       max_steps=args.max_steps, boundary=boundary, progress=None,
                        return_velocity=args.velocity, walls=walls)
     out = args.out or args.image.with_name(f"flow-{args.direction}-{args.image.stem}.h5")
     save_flow(res, out, config={"flow_cli": {k: str(v) for k, v in vars(args).items()
@@ -116,20 +117,163 @@ def _cmd_flow(args) -> int:
 def _cmd_info(args) -> int:
     from .io.hdf5 import open_product
 
+    entries = {}
     with open_product(args.file) as f:
-        def show(name, obj):
-            kind = "group" if not hasattr(obj, "dtype") else f"{obj.dtype} {obj.shape}"
-            print(f"/{name}: {kind}")
-            for k, v in obj.attrs.items():
-                text = str(v)
-                print(f"    @{k} = {text[:100]}{'...' if len(text) > 100 else ''}")
-        f.visititems(show)
+        def collect(name, obj):
+            entry = {"kind": "group"} if not hasattr(obj, "dtype") else {
+                "kind": "dataset", "dtype": str(obj.dtype), "shape": list(obj.shape)}
+            entry["attrs"] = {k: (v.tolist() if hasattr(v, "tolist") else v)
+                              for k, v in obj.attrs.items()}
+            entries[f"/{name}"] = entry
+        f.visititems(collect)
+    if args.json:
+        print(json.dumps(entries, indent=2, default=str))
+        return 0
+    for name, e in entries.items():
+        what = "group" if e["kind"] == "group" else f"{e['dtype']} {tuple(e['shape'])}"
+        print(f"{name}: {what}")
+        for k, v in e["attrs"].items():
+            text = str(v)
+            print(f"    @{k} = {text[:100]}{'...' if len(text) > 100 else ''}")
     return 0
 
 
+def _add_export_parser(sub) -> None:
+    """``pipeline export``: a run's voxels or spheres for external codes (io.export)."""
+    from .io.formats import FORMATS
+
+    e = sub.add_parser(
+        "export", help="export a run's voxels or spheres for external codes",
+        description="Export a run folder's voxel image (or its sphere list for csv), or a "
+        "single sedflow HDF5 product, for an external code. See docs/exports.md.")
+    e.add_argument("source", help="run folder or HDF5 product (voxels-*.h5, packing-*.h5)")
+    e.add_argument("--format", required=True, choices=FORMATS, dest="format")
+    e.add_argument("--out", type=Path,
+                   help="main output file or folder (default: RUN_DIR/exports/ or beside "
+                   "the source file)")
+    e.add_argument("--pore-value", type=int, default=None,
+                   help="label of pore voxels for raw, tiff, lbpm (default 1)")
+    e.add_argument("--solid-value", type=int, default=None,
+                   help="label of grain voxels for raw, tiff, lbpm (default 0)")
+    e.add_argument("--force", action="store_true", help="replace existing output files")
+    e.set_defaults(func=_cmd_export)
+
+
+def _cmd_export(args) -> int:
+    from .io.export import export
+
+    try:
+        written = export(args.source, args.format, out=args.out, pore_value=args.pore_value,
+                         solid_value=args.solid_value, overwrite=args.force)
+    except ImportError as err:
+        raise ValueError(str(err)) from err
+    for p in written:
+        print(p)
+    return 0
+
+
+def _add_sweep_parser(sub) -> None:
+    """``pipeline sweep``: a study on dask.distributed (pipeline.study)."""
+    from .pipeline.study.spec import UNTIL
+
+    s = sub.add_parser(
+        "sweep", help="run a study (many realisations) on dask.distributed",
+        description="Run every realisation of a study file (base configuration x varied keys "
+                    "x seeds) on a Dask cluster; finished realisations are read back, not "
+                    "recomputed. Format: docs/studies.md.")
+    s.add_argument("study", type=Path, help="study YAML file")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a value of the base configuration (repeatable)")
+    s.add_argument("--out", type=Path, help="study folder (default: output of the study)")
+    s.add_argument("--until", choices=UNTIL, help="last stage (default: until of the study)")
+    s.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="use an existing Dask scheduler instead of a local cluster")
+    s.add_argument("--workers", type=int, help="local cluster worker processes (default: cores)")
+    s.add_argument("--numba-threads", type=int,
+                   help="Numba threads per worker (default: cores // workers)")
+    s.add_argument("--dashboard-address", default=":8787",
+                   help="local cluster dashboard address (default :8787; ':0' any free port)")
+    s.add_argument("--skip-failed", action="store_true",
+                   help="do not rerun realisations recorded as failed")
+    s.add_argument("--no-plots", action="store_true", help="write the tables only")
+    s.add_argument("--dry-run", action="store_true",
+                   help="validate and list the realisations (done / to run), run nothing")
+    s.set_defaults(func=_cmd_sweep)
+
+
+def _cmd_sweep(args) -> int:
+    from .pipeline.study.execute import read_result, run_study
+    from .pipeline.study.spec import load_study
+
+    study = load_study(args.study, args.set or [])
+    if args.until and args.until != study.until:
+        study = _with_until(study, args.until)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers: {args.workers} must be >= 1")
+    out = args.out or study.out_dir
+    if args.dry_run:
+        n_done = sum(read_result(r, out.resolve()) is not None for r in study.realisations)
+        print(f"{args.study}: valid; {len(study.points)} points x {len(study.seeds)} seeds = "
+              f"{len(study.realisations)} realisations ({n_done} already finished) -> {out}")
+        for r in study.realisations:
+            print(f"  {r.subdir}")
+        return 0
+
+    def log(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    res = run_study(study, scheduler=args.scheduler, workers=args.workers,
+                    numba_threads=args.numba_threads, out_dir=out,
+                    retry_failed=not args.skip_failed, progress=None, plots=not args.no_plots,
+                    dashboard_address=args.dashboard_address, log=log)
+    n = len(res.table)
+    print(f"\nstudy {study.name}: {n} realisations ({res.n_computed} run now, "
+          f"{res.n_resumed} read back), {res.n_failed} failed  ->  {res.out_dir}")
+    for key in ("results_csv", "results_parquet", "aggregate_csv", "aggregate_parquet"):
+        print(f"  {res.files[key]}")
+    for key, path in res.files.items():
+        if key.startswith("plot_"):
+            print(f"  {path}")
+    for _, r in res.table[res.table["status"] != "ok"].iterrows():
+        print(f"  FAILED {r['point']} seed {r['seed']}: {r['error_type']}: {r['error_message']}")
+    return 1 if res.n_failed else 0
+
+
+def _with_until(study, until: str):
+    """The study with another last stage (``--until``): realisations and expected hashes."""
+    import dataclasses
+
+    from .pipeline.config import RunConfig
+    from .pipeline.study.spec import _expected_hash
+
+    reals = []
+    for r in study.realisations:
+        cfg = RunConfig.model_validate(r.config)
+        reals.append(dataclasses.replace(r, until=until, hash=_expected_hash(cfg, until)))
+    return dataclasses.replace(study, until=until, realisations=tuple(reals))
+
+
+EXAMPLES = """examples:
+  pipeline run configs/mixtureD.yaml                  the main job: packing, voxels, k, report
+  pipeline run configs/quick.yaml --set flow.tau=0.8  override any key
+  pipeline validate configs/quick.yaml                check a file, print the memory estimate
+  pipeline flow runs/quick/voxels-<hash>.h5           k of a stored image
+  pipeline info runs/quick/flow-<hash>.h5 --json      datasets and provenance of a product
+  pipeline export runs/quick --format raw             voxels for another code (docs/exports.md)
+  pipeline sweep configs/studies/tiny.yaml            a study on Dask (docs/studies.md)"""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    epilog = "exit status: " + "; ".join(f"{c} {what}" for what, c in EXIT_CODES.items())
-    ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog)
+    from . import __version__
+
+    epilog = (EXAMPLES + "\n\nexit status:\n"
+              + "\n".join(f"  {c:>3}  {what}" for what, c in EXIT_CODES.items()))
+    ap = argparse.ArgumentParser(prog="pipeline", description=__doc__, epilog=epilog,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"sedflow {__version__}")
+    ap.add_argument("--quiet", "-q", action="store_true",
+                    help="no progress bars (same as SEDFLOW_PROGRESS=0; bars are shown only "
+                         "when stderr is a terminal anyway)")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run the stages of a YAML configuration")
     r.add_argument("config", type=Path)
@@ -161,12 +305,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.set_defaults(func=_cmd_flow)
     i = sub.add_parser("info", help="list the datasets and provenance of an HDF5 product")
     i.add_argument("file", type=Path)
+    i.add_argument("--json", action="store_true", help="print the structure as JSON")
     i.set_defaults(func=_cmd_info)
-    from .io.export import add_export_parser
-    from .pipeline.sweep import add_sweep_parser
-
-    add_export_parser(sub)
-    add_sweep_parser(sub)
+    _add_export_parser(sub)
+    _add_sweep_parser(sub)
     return ap
 
 
@@ -207,6 +349,8 @@ def main(argv=None) -> int:
     from .pipeline.config import ConfigError
 
     args = build_parser().parse_args(argv)
+    if args.quiet:
+        os.environ["SEDFLOW_PROGRESS"] = "0"
     warnings.showwarning = _one_line_warnings
     try:
         return args.func(args)
@@ -222,6 +366,10 @@ def main(argv=None) -> int:
     except FloatingPointError as err:
         print(f"error: numerical failure: {err}", file=sys.stderr)
         return 5
+    except BrokenPipeError:  # the reader went away (``pipeline info X | head``): quietly stop
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except OSError as err:
         print(f"error: {err}", file=sys.stderr)
         return 3
