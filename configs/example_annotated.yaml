@@ -50,7 +50,7 @@ voxels:                  # stage 2b: the void indicator alpha (1 pore, 0 grain, 
 
 flow:                    # stage 3: D3Q19 lattice-Boltzmann permeability
   direction: z           # x | y | z | xyz (full tensor, one force direction per column)
-  tau: 0.6               # relaxation time (> 0.5); with TRT k does not depend on it, the steps do
+  tau: 1.0               # relaxation time (> 0.5); TRT's k does not depend on it, the steps do (0.6 for coarse dense beds)
   collision: trt         # trt (magic Lambda = 3/16) | bgk
   dtype: float32         # float32 | float64
   tol: 1.0e-6            # stop when the estimated remaining relative error of k is below tol

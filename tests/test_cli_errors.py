@@ -73,8 +73,8 @@ def test_export_refuses_to_overwrite_and_non_regular_targets(tmp_path, capsys):
     from sedflow.grains.voxelize import VoxelImage
     from sedflow.io.voxels_h5 import save_voxels
 
-    img = VoxelImage(alpha=np.ones((4, 4, 4), np.uint8), voxel_size=1e-4, origin=(0, 0, 0), region="box",
-                     periodic=(True, True, False))
+    img = VoxelImage(alpha=np.ones((4, 4, 4), np.uint8), voxel_size=1e-4, origin=(0, 0, 0),
+                     region="box", periodic=(True, True, False))
     src = save_voxels(img, tmp_path / "voxels-aaaa.h5")
     out = tmp_path / "o.raw"
     assert main(["export", str(src), "--format", "raw", "--out", str(out)]) == 0

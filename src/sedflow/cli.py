@@ -291,7 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("flow", help="permeability of a voxel image (a stage 2 HDF5 file)")
     f.add_argument("image", type=Path)
     f.add_argument("--direction", choices=("x", "y", "z", "xyz"), default="z")
-    f.add_argument("--tau", type=float, default=0.6,
+    f.add_argument("--tau", type=float, default=1.0,
                    help="relaxation time (> 0.5; k does not depend on it with TRT, the steps do)")
     f.add_argument("--collision", choices=("trt", "bgk"), default="trt")
     f.add_argument("--dtype", choices=("float32", "float64"), default="float32")

@@ -46,7 +46,7 @@ def test_units_and_attrs(tmp_path):
     with h5py.File(tmp_path / "a.h5", "w") as fh:
         for k, v in attrs.items():
             fh.attrs[k] = v
-    assert r.tau == 1.0 and r.tau_minus == pytest.approx(0.875)
+    assert r.tau == 1.0 and r.tau_minus == pytest.approx(0.875)  # the defaults
     assert r.mlups > 0 and r.wall_time_s > 0 and r.bytes_per_node == 152
     assert "superficial" in r.velocity_definition
 
@@ -95,12 +95,10 @@ def test_mirror_default_on_z(direction):
     assert abs(rp.k_lu / ref.k_lu - 1) > 0.03
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "mirror='half' with the force along the mirrored axis: the mean velocity of the half domain "
-    "keeps the transverse components that cancel over the doubled domain (here u_y, k_zz = "
-    "0.604: tensor_lu[1, 2] = -0.112 vs 2e-18 doubled), and they enter the stopping rule (1700 vs "
-    "1500 steps at tau 0.6); to fix in src/sedflow/lbm"))
 def test_mirror_half_tensor_column_and_stop_match_the_doubled_domain():
+    """The half domain's mean velocity keeps only what survives the mirror images (the review
+    found tensor_lu[1, 2] = -0.112 against 2e-18 doubled, and 1700 against 1500 steps): now the
+    whole column and the stop are the doubled domain's."""
     a = _constricted_channel()
     doubled = np.concatenate([a, a[:, :, ::-1]], axis=2)
     kw = dict(tol=1e-9, progress=False, dtype="float64")

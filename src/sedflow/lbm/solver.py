@@ -99,7 +99,7 @@ def permeability(
     voxel_size: float,
     direction: str = "z",
     *,
-    tau: float = 0.6,
+    tau: float = 1.0,
     collision: str = "trt",
     magic: float = 3.0 / 16.0,
     dtype: str = "float32",
@@ -128,9 +128,10 @@ def permeability(
         Force (and permeability) direction; ``"xyz"`` runs the three and returns the full tensor.
     tau : float
         Symmetric relaxation time (> 0.5); kinematic viscosity ``nu = (tau - 1/2) / 3``. With
-        TRT the steady k does not depend on it, the steps do: 0.6 needs the fewest on dense
-        (sedimented) beds, about 2.4x fewer than 1.0; loose beds (porosity >= 0.6) prefer
-        ~1.0 (docs/lbm.md, "Time to a converged permeability").
+        TRT the steady k does not depend on it, the steps do: 0.6 needs ~2.4x fewer on dense,
+        coarsely resolved beds (mixture D at 3-6 voxels per R50), but open pores of many voxels
+        relax as d^2/nu and stall there (a phi = 0.05 sphere cell did not converge in 30 000
+        steps at 0.6, 11 300 at 1.0), so the default is 1.0 (docs/lbm.md).
     collision : {"trt", "bgk"}
         TRT with ``(tau - 1/2)(tau_minus - 1/2) = magic``, or BGK (``tau_minus = tau``).
     magic : float
@@ -288,7 +289,7 @@ def permeability(
     del domain
     dwalls = domain_walls(walls, a.shape, bnd, shape, nodes, aa, dtype, planes)
     prob = Problem(aa, n, n_sample, nu, tau, tau_minus, dtype, dwalls, tol, window, max_steps,
-                    progress)
+                    progress, symmetric=symmetric)
     if initial_velocity is not None:
         prob.initial = _initial_start(initial_velocity, initial_k, voxel_size, g, nodes, shape,
                                       a.shape, bnd, axes[0], prob)

@@ -44,6 +44,7 @@ class Problem:
     max_steps: int
     progress: bool | None
     initial: np.ndarray | None = None  # (3, n) node velocities of the start (None: rest)
+    symmetric: tuple = (False, False, False)  # axes solved as symmetry planes (mirror="half")
 
 
 
@@ -97,6 +98,25 @@ def _check_finite(s, steps):
     return ma
 
 
+def mirrored_mean_mask(symmetric, ax: int) -> np.ndarray:
+    """1 for the components of the mean velocity that survive the mirror images, 0 for those
+    that cancel over them (force along ``ax``).
+
+    The doubled domain's flow obeys u(Rx) = -R u(x) for the force along the mirrored axis m
+    (every component but m flips in the image) and u(Rx) = R u(x) across it (component m
+    flips), so over the mirrored medium those components average to zero. Solving the half
+    domain (symmetry planes) must report the same mean, in the tensor and in the stopping rule.
+    """
+    keep = np.ones(3)
+    for m, sym in enumerate(symmetric):
+        if sym:
+            if m == ax:
+                keep[[i for i in range(3) if i != m]] = 0.0
+            else:
+                keep[m] = 0.0
+    return keep
+
+
 def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
     """Step one force direction until the estimated error is below tol (or max_steps).
 
@@ -118,6 +138,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
             ff = equilibrium_populations(prob.initial, prob.walls, ax, prob.dtype)
         steps, prev, tail, hist = 0, None, TailEstimate(tol=prob.tol), []
     stp = _Stepper(prob, fvec, ff, ax)
+    keep = mirrored_mean_mask(prob.symmetric, ax)
     bar = None
     if show_progress(prob.progress):
         bar = progress_bar(total=prob.max_steps, initial=steps, desc=f"LBM {name}", unit="step",
@@ -141,7 +162,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
                     s = stp.stats(swapped=False)
                     ma = _check_finite(s, steps)
                     _check_finite(u_even, steps)
-                    U = 0.5 * (s[:3] + u_even[:3]) / prob.n_sample
+                    U = 0.5 * (s[:3] + u_even[:3]) / prob.n_sample * keep
                     stp.correct_mass(s[4])
                     if prev is not None:
                         norm = float(np.linalg.norm(U))

@@ -203,7 +203,7 @@ class FlowConfig(_Section):
     """Stage 3: lattice-Boltzmann permeability."""
 
     direction: Literal["x", "y", "z", "xyz"] = "z"
-    tau: Annotated[float, Field(gt=0.5)] = 0.6
+    tau: Annotated[float, Field(gt=0.5)] = 1.0
     collision: Literal["trt", "bgk"] = "trt"
     dtype: Literal["float32", "float64"] = "float32"
     tol: Positive = 1e-6
