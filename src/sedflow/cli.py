@@ -106,10 +106,12 @@ def _cmd_flow(args) -> int:
                                              if k != "func"}})
     if not res.percolates:
         print(f"no percolating pore path: {res.reason}")
+    walls = ("halfway bounce-back" if res.wall_scheme == "halfway" else
+             f"interpolated ({res.links.get('n_fallback_links', 0)} of "
+             f"{res.links.get('n_boundary_links', 0)} links fall back to halfway)")
     print(f"k = {res.k_m2:.4g} m^2 = {res.k_darcy:.4g} darcy ({args.direction}), "
           f"converged {res.converged} after {res.steps} steps; {res.boundary_note}; walls "
-          f"{res.wall_scheme} ({res.links.get('n_fallback_links', 0)} of "
-          f"{res.links.get('n_boundary_links', 0)} links halfway)")
+          f"{walls}")
     print(f"written {out}")
     return 0
 
