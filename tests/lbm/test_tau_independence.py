@@ -56,11 +56,16 @@ def test_bgk_far_from_its_exact_tau_is_flagged():
 
 
 def test_thin_image_is_flagged_and_a_blocked_sample_says_why():
-    a = np.ones((12, 1, 12), np.uint8)
-    a[4:8, :, 4:8] = 0  # a square rod across the one-voxel slab
-    with pytest.warns(RuntimeWarning, match=r"very thin along y \(1 voxel\)"):
-        r = permeability(a, 1.0, "z", tol=1e-4, boundary="periodic", progress=False)
+    a = np.ones((12, 2, 12), np.uint8)
+    a[4:8, :, 4:8] = 0  # a square rod across a two-node gap between walls along y
+    with pytest.warns(RuntimeWarning, match=r"very thin along y \(2 voxels\) between walls"):
+        r = permeability(a, 1.0, "z", tol=1e-4, progress=False,
+                         boundary={"x": "periodic", "y": "walls", "z": "periodic"})
     assert "thin along y" in r.notes
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # periodic: an extruded 2-D medium, noted only
+        r = permeability(a[:, :1], 1.0, "z", tol=1e-4, boundary="periodic", progress=False)
+    assert "invariant along that axis" in r.notes
     blocked = _bed()
     blocked[:, :, 8] = 0  # a solid layer across the flow direction
     r = permeability(blocked, 1.0, "z", tol=1e-4, boundary="periodic", progress=False)

@@ -13,20 +13,31 @@ MA_LIMIT = 0.05
 TAU_BGK_EXACT = 0.5 + math.sqrt(3.0) / 4.0
 
 
-def setup_notes(shape, collision, tau) -> list[str]:
-    """Warnings about the run's set-up that do not stop it (kept in ``FlowResult.notes``)."""
-    notes = []
+def setup_notes(shape, collision, tau, boundary) -> tuple[list[str], list[str]]:
+    """Notes about the run's set-up that do not stop it (kept in ``FlowResult.notes``), and
+    those of them that deserve a ``RuntimeWarning``.
+
+    An axis fewer than 3 voxels thick is unresolved when it is closed by walls (a gap of one
+    or two lattice nodes: warned); periodic or mirrored, it makes the medium invariant along
+    that axis (a 2-D medium extruded, as in channel checks: noted only).
+    """
+    notes, warn = [], []
     if collision == "bgk" and abs(tau - TAU_BGK_EXACT) > 0.02:
-        notes.append(f"BGK at tau={tau:g}: its permeability depends on tau (the bounce-back wall "
-                     f"position is viscosity-dependent; exact only near tau = "
-                     f"{TAU_BGK_EXACT:.3f}, e.g. far below TRT's at tau = 0.51); use "
-                     "collision='trt'")
-    thin = [f"{'xyz'[ax]} ({n} voxel{'s' if n > 1 else ''})" for ax, n in enumerate(shape)
-            if n < 3]
-    if thin:
-        notes.append(f"the image is very thin along {', '.join(thin)}: the flow there is not "
-                     "resolved and k is a lattice artefact")
-    return notes
+        warn.append(f"BGK at tau={tau:g}: its permeability depends on tau (the bounce-back wall "
+                    f"position is viscosity-dependent; exact only near tau = "
+                    f"{TAU_BGK_EXACT:.3f}, e.g. far below TRT's at tau = 0.51); use "
+                    "collision='trt'")
+    for ax, n in enumerate(shape):
+        if n >= 3:
+            continue
+        what = f"{'xyz'[ax]} ({n} voxel{'s' if n > 1 else ''})"
+        if boundary[ax] == "walls":
+            warn.append(f"the image is very thin along {what} between walls: the flow across "
+                        "that gap is not resolved and k is a lattice artefact")
+        else:
+            notes.append(f"the image is {n} voxel{'s' if n > 1 else ''} thick along {what[0]} "
+                         f"({boundary[ax]}): the medium is taken as invariant along that axis")
+    return warn + notes, warn
 
 
 def warn_run(converged, out, tol, re_max, ma_max) -> None:

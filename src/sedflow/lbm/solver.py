@@ -238,8 +238,8 @@ def permeability(
     n_sample = a.size * factor
     porosity = float(a.mean()) if a.size else 0.0
     check_memory(a, bnd, dtype, return_velocity, walls, mirror, initial_velocity is not None)
-    notes = setup_notes(a.shape, collision, tau)
-    for msg in notes:
+    notes, warn = setup_notes(a.shape, collision, tau, bnd)
+    for msg in warn:
         warnings.warn(msg, RuntimeWarning, stacklevel=2)
     common = dict(
         notes="; ".join(notes),
