@@ -442,3 +442,25 @@ def test_missing_optional_dependency_has_install_hint(tmp_path, monkeypatch, cap
     save_voxels(_image(), tmp_path / "voxels-eeee.h5")
     assert main(["export", str(tmp_path / "voxels-eeee.h5"), "--format", "vti"]) == 2
     assert "needs the package 'pyvista'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("box, note", [(None, ""), ({"lx": 1.0, "ly": 2.0}, "source: x.h5"),
+                                       (None, "two\nlines")])
+def test_csv_header_is_fixed_for_every_reader(tmp_path, box, note):
+    """Every file has 3 comment lines and the column names, whatever box/note are given, so
+    numpy loadtxt (skiprows=4), genfromtxt (skip_header=3, names=True) and pandas
+    (comment='#') read all N grains (loadtxt(skiprows=4) dropped grains of a file without
+    box/note)."""
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    c, r = rng.random((7, 3)), rng.uniform(0.1, 0.2, 7)
+    (out,) = ex.export_csv(c, r, tmp_path / "s.csv", box=box, note=note)
+    ref = np.column_stack([c, r])
+    np.testing.assert_array_equal(np.loadtxt(out, delimiter=",", skiprows=4), ref)
+    g = np.genfromtxt(out, delimiter=",", skip_header=3, names=True)
+    assert g.dtype.names == ("x", "y", "z", "r")
+    np.testing.assert_array_equal(np.column_stack([g[k] for k in g.dtype.names]), ref)
+    df = pd.read_csv(out, comment="#")
+    assert list(df.columns) == ["x", "y", "z", "r"]
+    np.testing.assert_array_equal(df.to_numpy(), ref)

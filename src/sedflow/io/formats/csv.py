@@ -22,9 +22,10 @@ def export_csv(centres, radii, path, box=None, note: str = "") -> list[Path]:
     path : path
         ``X.csv`` or ``X``.
     box : dict, optional
-        Box description written as a ``#`` comment line (lx, ly [m], boundary).
+        Box description (lx, ly [m], boundary), the second ``#`` line ("not given" if absent).
     note : str
-        Extra ``#`` comment (source file, mapping).
+        Source description, the third ``#`` line (one line; "not given" if empty). The header
+        always has these three comment lines and then ``x,y,z,r``.
 
     Returns
     -------
@@ -38,11 +39,13 @@ def export_csv(centres, radii, path, box=None, note: str = "") -> list[Path]:
     if not (np.all(np.isfinite(c)) and np.all(np.isfinite(r)) and np.all(r > 0)):
         raise ValueError("centres, radii: must be finite, radii > 0 [m]")
     (out,) = _paths(path, "csv")
-    head = ["# sedflow sphere list: one grain per row, x y z = centre, r = radius, metres"]
-    if box:
-        head.append("# box: " + json.dumps(box, default=float))
-    if note:
-        head.append("# " + note)
+    # a fixed shape, whatever is given: 3 comment lines, then the column names
+    # (np.loadtxt(..., skiprows=4), np.genfromtxt(..., skip_header=3, names=True),
+    # pd.read_csv(comment="#"))
+    note = " ".join(str(note).split()) or "not given"
+    head = ["# sedflow sphere list: one grain per row, x y z = centre, r = radius, metres",
+            "# box: " + (json.dumps(box, default=float) if box else "not given"),
+            "# source: " + note.removeprefix("source: ")]
     lines = head + ["x,y,z,r"]
     rows = np.column_stack([c, r])
     body = "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows)
