@@ -129,11 +129,22 @@ def test_tiff_stack_one_z_slice_per_page(tmp_path):
     with tifffile.TiffFile(out) as tf:
         assert len(tf.pages) == image.alpha.shape[2]  # one page per z-slice
         page3 = tf.pages[3].asarray()
-        meta = tf.shaped_metadata[0]
+        ij = tf.imagej_metadata
+        xres = tf.pages[0].tags["XResolution"].value
+        yres = tf.pages[0].tags["YResolution"].value
         stack = tf.asarray()
     expected = 1 - image.alpha  # pore 0, solid 1
     np.testing.assert_array_equal(page3, expected[:, :, 3].T)  # rows y, columns x
     np.testing.assert_array_equal(stack.transpose(2, 1, 0), expected)
+    # Fiji's calibration: pixel width = 1 / XResolution, depth = spacing, in `unit`
+    h_um = H * 1e6
+    assert ij["unit"] == "um" and ij["spacing"] == pytest.approx(h_um, rel=1e-12)
+    assert ij["slices"] == image.alpha.shape[2] and ij["hyperstack"]
+    for num, den in (xres, yres):
+        assert den / num == pytest.approx(h_um, rel=1e-6)  # rational tag, 32-bit parts
+    import json
+
+    meta = json.loads(ij["Info"])
     assert meta["voxel_size_m"] == H and meta["shape_xyz"] == [9, 7, 6]
     assert (meta["pore_value"], meta["solid_value"], meta["axes"]) == (0, 1, "ZYX")
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -28,9 +29,10 @@ def export_tiff(image, path, pore_value: int = 1, solid_value: int = 0) -> list[
     Notes
     -----
     The stack is the array ``stack[iz, iy, ix]`` (tifffile axes ``ZYX``), uint8, written in
-    the machine's byte order (a TIFF reader honours the ``II``/``MM`` marker). The JSON
-    image description (tifffile "shaped" metadata) holds the voxel size [m], origin, axis
-    order and labels; the TIFF resolution tags hold pixels per centimetre.
+    the machine's byte order (a TIFF reader honours the ``II``/``MM`` marker), as an ImageJ
+    hyperstack so that Fiji opens it calibrated: the resolution tags hold pixels per
+    micrometre, the ImageJ description ``spacing`` (z step) and ``unit=um``. Its ``Info``
+    entry holds sedflow's JSON (voxel size [m], origin, axis order, labels).
     """
     tifffile = _require("tifffile", "tiff")
     alpha = _check_image(image)
@@ -39,8 +41,9 @@ def export_tiff(image, path, pore_value: int = 1, solid_value: int = 0) -> list[
     meta = dict(_meta(image), axes="ZYX", axis_order="page = z, row = y, column = x",
                 pore_value=int(pore_value), solid_value=int(solid_value),
                 byte_order="uint8 (byte order irrelevant)", source="sedflow alpha")
-    px_per_cm = 0.01 / image.voxel_size
+    h_um = image.voxel_size * 1e6
     with _atomic(out) as tmp:
-        tifffile.imwrite(tmp, stack, photometric="minisblack", metadata=meta,
-                         resolution=(px_per_cm, px_per_cm), resolutionunit="CENTIMETER")
+        tifffile.imwrite(tmp, stack, imagej=True, resolution=(1.0 / h_um, 1.0 / h_um),
+                         metadata={"spacing": h_um, "unit": "um", "axes": "ZYX",
+                                   "Info": json.dumps(meta)})
     return [out]
