@@ -280,11 +280,19 @@ def test_lbpm_raw_and_domain_block(tmp_path):
                              nproc=(3, 2, 4))
     d = ex.parse_lbpm_domain(db.read_text())
     assert d["Filename"] == raw.name and d["ReadType"] == "8bit"
-    assert d["N"] == "9, 6, 12" and d["nproc"] == "3, 2, 4" and d["n"] == "3, 3, 3"
+    # z is not periodic in the image: written as the image then its reflection (2 x 12 layers)
+    # so that LBPM's periodic BC = 0 is sedflow's mirror boundary
+    assert d["N"] == "9, 6, 24" and d["nproc"] == "3, 2, 4" and d["n"] == "3, 3, 6"
     assert float(d["voxel_length"]) == pytest.approx(H * 1e6)  # micrometres
     assert (d["ReadValues"], d["WriteValues"]) == ("0, 2", "0, 1")
-    assert d["BC"] == "0"
+    assert d["BC"] == "0" and "mirrored along z" in db.read_text()
     # LBPM's own convention: numpy array (Nz, Ny, Nx) in C order, i.e. x fastest
+    ID = np.fromfile(raw, np.uint8).reshape(24, 6, 9).transpose(2, 1, 0)
+    np.testing.assert_array_equal(ID[:, :, :12], 2 * image.alpha)
+    np.testing.assert_array_equal(ID[:, :, 12:], 2 * image.alpha[:, :, ::-1])
+    raw, db = ex.export_lbpm(image, tmp_path / "plain", pore_value=2, nproc=(3, 2, 4),
+                             mirror=False)
+    assert ex.parse_lbpm_domain(db.read_text())["N"] == "9, 6, 12"
     ID = np.fromfile(raw, np.uint8).reshape(12, 6, 9)
     np.testing.assert_array_equal(ID.transpose(2, 1, 0), 2 * image.alpha)
     with pytest.raises(ValueError, match=r"nproc: \(2, 1, 1\) must be 3 positive integers"):

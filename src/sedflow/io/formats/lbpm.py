@@ -20,7 +20,7 @@ from ._common import (
 
 
 def export_lbpm(image, path, pore_value: int = 1, solid_value: int = 0,
-                nproc=(1, 1, 1), bc: int = 0) -> list[Path]:
+                nproc=(1, 1, 1), bc: int = 0, mirror: bool = True) -> list[Path]:
     """Write an LBPM 8-bit raw image and the ``Domain`` block of its input database.
 
     Parameters
@@ -36,6 +36,13 @@ def export_lbpm(image, path, pore_value: int = 1, solid_value: int = 0,
         least 3 voxels (``n = N / nproc``).
     bc : int
         LBPM ``BC`` (0 periodic; see the LBPM documentation for pressure/velocity values).
+    mirror : bool
+        Write every axis that is not periodic in the sedflow image as the image followed by
+        its reflection (twice the voxels along it), so that LBPM's periodic ``BC = 0`` solves
+        exactly sedflow's mirror problem (the same k); ``False`` writes the image as it is,
+        and LBPM then wraps those axes, a different problem. ``N`` and ``nproc`` refer to the
+        written (mirrored) array. Only with ``bc = 0``: LBPM's pressure/velocity boundaries
+        (``bc`` 3, 4, ...) act on the plain image's z faces.
 
     Returns
     -------
@@ -58,6 +65,9 @@ def export_lbpm(image, path, pore_value: int = 1, solid_value: int = 0,
         npr = tuple(int(p) for p in nproc)
     except (TypeError, ValueError):
         npr = ()
+    mirrored = [ax for ax in range(3) if mirror and bc == 0 and not image.periodic[ax]]
+    for ax in mirrored:  # the image and its reflection: LBPM's periodic wrap = sedflow's mirror
+        alpha = np.concatenate([alpha, np.flip(alpha, axis=ax)], axis=ax)
     shape = alpha.shape
     if len(npr) != 3 or any(p < 1 or n % p or n // p < 3 for p, n in zip(npr, shape, strict=True)):
         raise ValueError(f"nproc: {nproc!r} must be 3 positive integers dividing the image "
@@ -75,6 +85,9 @@ def export_lbpm(image, path, pore_value: int = 1, solid_value: int = 0,
         f"N = nx, ny, nz; pore {pore}, solid {solid}\n"
         f"// origin [m] = {', '.join(_fmt(o) for o in image.origin)}; periodic (x, y, z) = "
         f"{', '.join(str(int(p)) for p in image.periodic)}\n"
+        + (f"// mirrored along {', '.join('xyz'[a] for a in mirrored)}: the image then its "
+           "reflection, so BC = 0 (periodic) solves sedflow's mirror boundary (same k)\n"
+           if mirrored else "") +
         "Domain {\n"
         f'   Filename = "{raw.name}"\n'
         '   ReadType = "8bit"          // data type of the raw file\n'
