@@ -157,6 +157,9 @@ def _add_export_parser(sub) -> None:
                    help="label of pore voxels for raw, tiff, lbpm (default 1)")
     e.add_argument("--solid-value", type=int, default=None,
                    help="label of grain voxels for raw, tiff, lbpm (default 0)")
+    e.add_argument("--flow-axis", choices=("x", "y", "z"), default=None,
+                   help="palabos: the sedflow axis written as Palabos' x (its permeability "
+                        "example's flow direction; z for the vertical k; default x)")
     e.add_argument("--force", action="store_true", help="replace existing output files")
     e.set_defaults(func=_cmd_export)
 
@@ -166,7 +169,8 @@ def _cmd_export(args) -> int:
 
     try:
         written = export(args.source, args.format, out=args.out, pore_value=args.pore_value,
-                         solid_value=args.solid_value, overwrite=args.force)
+                         solid_value=args.solid_value, overwrite=args.force,
+                         flow_axis=args.flow_axis)
     except ImportError as err:
         raise ValueError(str(err)) from err
     for p in written:

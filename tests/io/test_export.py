@@ -272,6 +272,22 @@ def test_palabos_file_order_x_slowest(tmp_path):
     np.testing.assert_array_equal(image.alpha, before)
 
 
+@pytest.mark.parametrize("flow_axis, order", [("y", (1, 2, 0)), ("z", (2, 0, 1))])
+def test_palabos_flow_axis_is_written_first(tmp_path, flow_axis, order):
+    """Palabos' permeability example drives the flow along its x: --flow-axis z writes
+    sedflow's z first (a right-handed cyclic permutation), recorded in the JSON note."""
+    image = _image(periodic=(True, True, False))
+    lab = ex.palabos_labels(image.alpha, image.periodic)
+    dat, note = ex.export_palabos(image, tmp_path / f"g{flow_axis}", flow_axis=flow_axis)
+    shape = tuple(image.alpha.shape[a] for a in order)
+    np.testing.assert_array_equal(ex.read_palabos(dat, shape), lab.transpose(order))
+    meta = json.loads(note.read_text())
+    assert meta["axes_written"] == "".join("xyz"[a] for a in order)
+    assert meta["shape_written"] == list(shape) and meta["flow_axis"] == flow_axis
+    with pytest.raises(ValueError, match="flow_axis: 'w' is not one of"):
+        ex.export_palabos(image, tmp_path / "bad", flow_axis="w")
+
+
 # ----------------------------------------------------------------------------- lbpm
 
 def test_lbpm_raw_and_domain_block(tmp_path):

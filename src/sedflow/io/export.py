@@ -153,7 +153,8 @@ def default_out(source, fmt: str, files: dict) -> Path:
 
 
 def export(source, fmt: str, out=None, pore_value: int | None = None,
-           solid_value: int | None = None, overwrite: bool = False) -> list[Path]:
+           solid_value: int | None = None, overwrite: bool = False,
+           flow_axis: str | None = None) -> list[Path]:
     """Export a run folder's product, or one HDF5 product, to ``fmt``.
 
     Parameters
@@ -169,6 +170,9 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
     pore_value, solid_value : int, optional
         Labels for ``raw``, ``tiff`` and ``lbpm`` (default 1 and 0); refused for other
         formats, whose labels are fixed.
+    flow_axis : {"x", "y", "z"}, optional
+        ``palabos`` only: the sedflow axis written as Palabos' x (its permeability example's
+        flow direction); default x. Refused for other formats.
     overwrite : bool
         Replace existing output files (``--force``); otherwise an existing file is refused.
         A target that exists but is not a regular file (a device, a socket) is always refused.
@@ -188,6 +192,8 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
         raise ValueError(f"pore_value/solid_value: labels are configurable for "
                          f"{', '.join(LABELLED)} only; --format {fmt} has fixed labels "
                          "(see docs/exports.md)")
+    if flow_axis is not None and fmt != "palabos":
+        raise ValueError(f"flow_axis: only --format palabos has a flow axis (got --format {fmt})")
     labels = {"pore_value": 1 if pore_value is None else pore_value,
               "solid_value": 0 if solid_value is None else solid_value}
     if fmt in LABELLED:
@@ -239,4 +245,6 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
         return writer(image, target, **labels)
     if fmt in ("vti", "xdmf"):
         return writer(image, target, velocity=velocity)
+    if fmt == "palabos":
+        return writer(image, target, flow_axis=flow_axis or "x")
     return writer(image, target)

@@ -53,7 +53,11 @@ def palabos_labels(alpha: np.ndarray, periodic=(False, False, False)) -> np.ndar
     return out
 
 
-def export_palabos(image, path) -> list[Path]:
+#: written axis order for each flow axis: the flow axis first (Palabos' x), cyclic (right-handed)
+FLOW_AXIS_ORDER = {"x": (0, 1, 2), "y": (1, 2, 0), "z": (2, 0, 1)}
+
+
+def export_palabos(image, path, flow_axis: str = "x") -> list[Path]:
     """Write the Palabos ASCII geometry (0 fluid, 1 bounce-back, 2 inert solid) + a JSON note.
 
     Parameters
@@ -61,6 +65,11 @@ def export_palabos(image, path) -> list[Path]:
     image : VoxelImage
     path : path
         ``X.dat`` or ``X``; ``X.dat`` and ``X.json`` are written.
+    flow_axis : {"x", "y", "z"}
+        The sedflow axis written first, i.e. as Palabos' x: Palabos' permeability example
+        drives the flow along its x, so ``"z"`` makes it measure sedflow's vertical k. The
+        axes are permuted cyclically (z, x, y for ``"z"``: right-handed); ``X.json`` records
+        the order as ``axes_written``.
 
     Returns
     -------
@@ -76,15 +85,22 @@ def export_palabos(image, path) -> list[Path]:
     Palabos program (command line or XML); ``X.json`` records them with the labels.
     """
     alpha = _check_image(image)
+    if flow_axis not in FLOW_AXIS_ORDER:
+        raise ValueError(f"flow_axis: {flow_axis!r} is not one of 'x', 'y', 'z'")
+    order = FLOW_AXIS_ORDER[flow_axis]
     dat, note = _paths(path, "palabos")
-    labels = palabos_labels(alpha, image.periodic)
+    labels = np.ascontiguousarray(palabos_labels(alpha, image.periodic).transpose(order))
     nx, ny, nz = labels.shape
     buf = np.full((nx * ny, 2 * nz), ord(" "), np.uint8)
     buf[:, 0::2] = labels.reshape(nx * ny, nz) + ord("0")
     buf[:, -1] = ord("\n")
     _write_bytes(dat, buf.tobytes())
+    axes = "".join("xyz"[a] for a in order)
     meta = dict(_meta(image), format="Palabos ASCII geometry",
-                axis_order="x slowest, z fastest (C order of labels[ix, iy, iz])",
+                axes_written=axes, shape_written=[int(nx), int(ny), int(nz)],
+                flow_axis=flow_axis,
+                axis_order=f"first written axis slowest, last fastest (C order of labels "
+                           f"permuted to sedflow axes {axes}: Palabos x = sedflow {axes[0]})",
                 labels={"0": "fluid (pore)", "1": "bounce-back solid (touches fluid, "
                         "26-neighbourhood)", "2": "inert interior solid (no dynamics)"},
                 counts={str(k): int(np.count_nonzero(labels == k)) for k in (0, 1, 2)},
