@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 
+from .._repr import html_table, text_line
 from . import _metrics
 
 BOUNDARIES = ("periodic", "walls")
@@ -103,6 +105,18 @@ class Packing:
     @property
     def n_grains(self) -> int:
         return int(self.radii.shape[0])
+
+    def _rows(self) -> list[tuple[str, str]]:
+        b = self.box
+        return [("grains", f"{self.n_grains:,}"),
+                ("box", f"{b.lx:.4g} x {b.ly:.4g} m {b.boundary}"),
+                ("height", f"{self.height:.4g} m"), ("seed", str(self.seed))]
+
+    def __repr__(self) -> str:
+        return text_line("Packing", self._rows())
+
+    def _repr_html_(self) -> str:
+        return html_table("Packing", self._rows())
 
     @property
     def height(self) -> float:
@@ -218,8 +232,17 @@ class Packing:
         return 0.5 * (edges[1:] + edges[:-1]), 1.0 - vol / (self.box.lx * self.box.ly * dz)
 
     def summary(self, margin: float | None = None, gap_tol: float = 1e-3) -> dict:
-        """Porosity, S, C, M (exact and with ``gap_tol``) of the interior region."""
-        region = self.interior(margin)
+        """Porosity, S, C, M (exact and with ``gap_tol``) of the interior region.
+
+        A bed too thin for an interior region (``margin`` from floor and top) falls back to
+        the whole bed with a warning (``region`` of the result says which was used).
+        """
+        try:
+            region = self.interior(margin)
+        except ValueError as err:
+            warnings.warn(f"{err}; the summary uses the whole bed instead", RuntimeWarning,
+                          stacklevel=2)
+            region = Region((0.0, 0.0, 0.0), (self.box.lx, self.box.ly, max(self.bed_top(), 0.0)))
         phi = self.porosity(region)
         c0, m0 = self.coordination(region, 0.0)
         c1, m1 = self.coordination(region, gap_tol)

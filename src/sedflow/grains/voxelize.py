@@ -25,6 +25,7 @@ import time
 import numba
 import numpy as np
 
+from .._repr import html_table, text_line
 from .._threads import run_blocks
 from . import _voxel_kernels as _k
 from .mappings import Grains
@@ -90,6 +91,19 @@ class VoxelImage:
     def coordinates(self, axis: int) -> np.ndarray:
         """Voxel-centre coordinates [m] along ``axis`` (0, 1, 2)."""
         return self.origin[axis] + (np.arange(self.shape[axis]) + 0.5) * self.voxel_size
+
+    def _rows(self) -> list[tuple[str, str]]:
+        nx, ny, nz = self.shape
+        per = " ".join("xyz"[a] for a in range(3) if self.periodic[a]) or "none"
+        return [("voxels", f"{nx} x {ny} x {nz}"), ("voxel size", f"{self.voxel_size:.4g} m"),
+                ("porosity", f"{self.porosity():.4f}"), ("region", str(self.region)),
+                ("periodic", per)]
+
+    def __repr__(self) -> str:
+        return text_line("VoxelImage", self._rows())
+
+    def _repr_html_(self) -> str:
+        return html_table("VoxelImage", self._rows())
 
     def porosity(self) -> float:
         """Voxel porosity: fraction of pore voxels."""

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._repr import html_table, text_line
+
 __all__ = ["DARCY", "FlowResult", "VELOCITY_DEFINITION"]
 
 DARCY = 9.869233e-13  # m^2
@@ -73,6 +75,22 @@ class FlowResult:
     velocity_definition: str = VELOCITY_DEFINITION
     reynolds_definition: str = REYNOLDS_DEFINITION
     mach_definition: str = MACH_DEFINITION
+
+    def _rows(self) -> list[tuple[str, str]]:
+        err = max(self.convergence_error) if self.convergence_error else float("nan")
+        return [("k", f"{self.k_m2:.4g} m^2 ({self.k_darcy:.4g} darcy) along {self.direction}"),
+                ("converged", f"{self.converged} after {max(self.steps, default=0)} steps, "
+                              f"error estimate {err:.2g}"),
+                ("percolates", "yes" if self.percolates else f"no: {self.reason}"),
+                ("pore nodes", f"{self.n_pore:,}"),
+                ("scheme", f"{self.collision} tau={self.tau:g}, walls {self.wall_scheme}, "
+                           f"{self.dtype}")]
+
+    def __repr__(self) -> str:
+        return text_line("FlowResult", self._rows())
+
+    def _repr_html_(self) -> str:
+        return html_table("FlowResult", self._rows())
 
     @property
     def k_lu(self) -> float:
