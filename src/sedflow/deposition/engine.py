@@ -264,7 +264,7 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
     elapsed0 = 0.0
     ckpt = Path(checkpoint) if checkpoint is not None else None
     if ckpt is not None and resume and ckpt.exists():
-        from ..io.hdf5 import read_checkpoint
+        from .checkpoint import read_checkpoint
 
         ck = read_checkpoint(ckpt)
         dep.load(ck["centres"], ck["radii"], ck["contacts"], ck["drop_index"])
@@ -303,7 +303,7 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
                 flag.check()
     except KeyboardInterrupt:
         if ckpt is not None:
-            from ..io.hdf5 import write_checkpoint
+            from .checkpoint import write_checkpoint
 
             # dep.n_dropped is booked right after every kernel call (it is ahead of n_dropped
             # only when a test hook raised inside dep.settle)

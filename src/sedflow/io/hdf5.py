@@ -28,101 +28,16 @@ Group attributes: ``box_lx``, ``box_ly`` [m], ``boundary`` (periodic | walls), `
 
 from __future__ import annotations
 
-import contextlib
-import errno
 import json
-import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from .._h5 import atomic_h5, open_product, remove_stale_temporaries, store  # noqa: F401
 from .._provenance import provenance
 
 PACKING_FORMAT = "sedflow.packing/1"
-CHECKPOINT_FORMAT = "sedflow.deposition-checkpoint/1"
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OSError):
-        return True
-    return True
-
-
-def remove_stale_temporaries(path: Path) -> list[Path]:
-    """Delete ``.<name>.tmp-<pid>`` files of ``path`` left by processes that no longer run
-    (killed while writing; a live writer's temporary is kept). Returns what was removed."""
-    removed = []
-    for tmp in path.parent.glob(f".{path.name}.tmp-*"):
-        pid = tmp.name.rsplit("-", 1)[-1]
-        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
-            with contextlib.suppress(OSError):
-                tmp.unlink()
-                removed.append(tmp)
-    return removed
-
-
-@contextlib.contextmanager
-def atomic_h5(path: str | Path):
-    """Open ``path`` for writing through a temporary file renamed into place on success.
-
-    A crash or interruption leaves any previous file intact and no partial file behind; the
-    temporary is removed on every failure path (a full disk included), and temporaries of
-    killed writers are removed before writing.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale_temporaries(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with h5py.File(tmp, "w") as f:
-            yield f
-        os.replace(tmp, path)
-    except OSError as err:
-        if err.errno == errno.ENOSPC:
-            raise OSError(errno.ENOSPC, f"no space left on the device while writing {path} "
-                          "(nothing was kept; free some space and run again)") from None
-        raise
-    finally:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-
-
-def store(group: h5py.Group, name: str, data, compress: bool = False, **options):
-    """Create dataset ``name`` with a Fletcher-32 checksum (chunked), gzip if ``compress``.
-
-    A flipped bit in a stored array then fails the read (``OSError``) instead of loading
-    silently; empty and scalar arrays, which cannot be chunked, are stored plainly.
-    """
-    data = np.asarray(data)
-    if data.size == 0 or data.ndim == 0:
-        return group.create_dataset(name, data=data)
-    options.setdefault("chunks", True)
-    if compress:
-        options.setdefault("compression", "gzip")
-        options.setdefault("shuffle", True)
-    return group.create_dataset(name, data=data, fletcher32=True, **options)
-
-
-def open_product(path: str | Path) -> h5py.File:
-    """Open an HDF5 product for reading; a missing path, a directory or a file that is not
-    HDF5 raise an ``OSError`` that names the path and says what was expected."""
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(errno.ENOENT, "no such file (expected a sedflow HDF5 product)",
-                                str(path))
-    if not path.is_file():
-        raise IsADirectoryError(errno.EISDIR, "not a regular file (expected a sedflow HDF5 "
-                                "product)", str(path))
-    try:
-        return h5py.File(path, "r")
-    except OSError as err:
-        raise OSError(errno.EIO, f"cannot be read as HDF5 ({err}); if it is a cached product, "
-                      "rerun with --force to recompute it", str(path)) from None
 
 
 def write_provenance(group: h5py.Group, fmt: str, config: dict | None, seed: int | None):
@@ -186,25 +101,9 @@ def load_packing(path: str | Path):
             stats=json.loads(a["stats"]), config=json.loads(a["config"]))
 
 
-def write_checkpoint(path, centres, radii, contacts, drop_index, counters, n_dropped, seconds):
-    """Deposition checkpoint (grains settled so far and the position in the drop sequence)."""
-    with atomic_h5(path) as f:
-        f.attrs["format"] = CHECKPOINT_FORMAT
-        f.attrs["n_settled"] = len(radii)
-        f.attrs["n_dropped"] = int(n_dropped)
-        f.attrs["seconds"] = float(seconds)
-        for name, arr in (("centres", centres), ("radii", radii), ("contacts", contacts),
-                          ("drop_index", drop_index), ("counters", counters)):
-            store(f, name, arr)
-
-
-def read_checkpoint(path) -> dict:
-    """Read a deposition checkpoint written by :func:`write_checkpoint`."""
-    with open_product(path) as f:
-        if f.attrs.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"{path}: not a sedflow deposition checkpoint")
-        out = {k: f[k][:] for k in ("centres", "radii", "contacts", "drop_index", "counters")}
-        out["n_settled"] = int(f.attrs["n_settled"])
-        out["n_dropped"] = int(f.attrs["n_dropped"])
-        out["seconds"] = float(f.attrs["seconds"])
-    return out
+# the deposition checkpoint belongs to stage 1 (deposition/checkpoint.py); importable here too
+from ..deposition.checkpoint import (  # noqa: E402, F401
+    CHECKPOINT_FORMAT,
+    read_checkpoint,
+    write_checkpoint,
+)

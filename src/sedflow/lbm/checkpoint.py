@@ -47,27 +47,18 @@ def load_checkpoint(path, fp) -> dict:
 
 
 def save_checkpoint(path, fp, state) -> None:
-    """Write ``state`` (direction -> dict) to ``path`` atomically."""
-    import h5py
+    """Write ``state`` (direction -> dict) to ``path`` atomically, arrays checksummed."""
+    from .._h5 import atomic_h5, store
 
-    path = os.fspath(path)
-    tmp = f"{path}.tmp-{os.getpid()}"
-    try:
-        with h5py.File(tmp, "w") as fh:
-            fh.attrs["fingerprint"] = fp
-            for d, st in state.items():
-                g = fh.create_group(d)
-                for k, v in st.items():
-                    if k not in _ARRAYS:
-                        g.attrs[k] = v
-                        continue
-                    v = np.asarray(v)
-                    checked = {"chunks": True, "fletcher32": True} if v.size and v.ndim else {}
-                    g.create_dataset(k, data=v, **checked)  # Fletcher-32: a bad bit fails
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic_h5(path) as fh:
+        fh.attrs["fingerprint"] = fp
+        for d, st in state.items():
+            g = fh.create_group(d)
+            for k, v in st.items():
+                if k in _ARRAYS:
+                    store(g, k, np.asarray(v))  # Fletcher-32: a bad bit fails the read
+                else:
+                    g.attrs[k] = v
 
 
 def remove_checkpoint(path) -> None:
