@@ -6,6 +6,9 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
+import shutil
+import socket
 from pathlib import Path
 
 import h5py
@@ -24,12 +27,24 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _host() -> str:
+    """This machine's name as it may appear in a file name."""
+    return re.sub(r"[^A-Za-z0-9_.]", "_", socket.gethostname()) or "host"
+
+
+def _temporary(path: Path) -> Path:
+    """``.<name>.tmp-<host>-<pid>``: the host makes the PID meaningful in a shared folder."""
+    return path.with_name(f".{path.name}.tmp-{_host()}-{os.getpid()}")
+
+
 def remove_stale_temporaries(path: Path) -> list[Path]:
-    """Delete ``.<name>.tmp-<pid>`` files of ``path`` left by processes that no longer run
-    (killed while writing; a live writer's temporary is kept). Returns what was removed."""
+    """Delete ``.<name>.tmp-<host>-<pid>`` files of ``path`` left by processes of *this* host
+    that no longer run (killed while writing). Temporaries of live writers, and of other
+    hosts sharing the folder (whose PIDs cannot be checked from here), are kept."""
     removed = []
+    prefix = f".{path.name}.tmp-{_host()}-"
     for tmp in path.parent.glob(f".{path.name}.tmp-*"):
-        pid = tmp.name.rsplit("-", 1)[-1]
+        pid = tmp.name[len(prefix):] if tmp.name.startswith(prefix) else ""
         if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
             with contextlib.suppress(OSError):
                 tmp.unlink()
@@ -48,7 +63,7 @@ def atomic_h5(path: str | Path):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = _temporary(path)
     try:
         with h5py.File(tmp, "w") as f:
             yield f
@@ -63,6 +78,18 @@ def atomic_h5(path: str | Path):
             tmp.unlink()
 
 
+def _check_space(filename: str, nbytes: int) -> None:
+    """Refuse (ENOSPC) a dataset that cannot fit on the file's device: HDF5 2.0 / h5py 3.16
+    crash (segfault) when a chunked write meets a full disk instead of returning an error."""
+    try:
+        free = shutil.disk_usage(os.path.dirname(os.path.abspath(filename))).free
+    except OSError:
+        return
+    if nbytes + (1 << 20) > free:
+        raise OSError(errno.ENOSPC, f"{nbytes / 2**20:.1f} MiB to write but "
+                      f"{free / 2**20:.1f} MiB free", filename)
+
+
 def store(group: h5py.Group, name: str, data, compress: bool = False, **options):
     """Create dataset ``name`` with a Fletcher-32 checksum (chunked), gzip if ``compress``.
 
@@ -70,6 +97,7 @@ def store(group: h5py.Group, name: str, data, compress: bool = False, **options)
     silently; empty and scalar arrays, which cannot be chunked, are stored plainly.
     """
     data = np.asarray(data)
+    _check_space(group.file.filename, data.nbytes)
     if data.size == 0 or data.ndim == 0:
         return group.create_dataset(name, data=data)
     options.setdefault("chunks", True)

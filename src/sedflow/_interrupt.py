@@ -42,7 +42,11 @@ class StopFlag:
                 self._old[sig] = signal.signal(sig, self._handler)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, exc, tb):
         for sig, old in self._old.items():
             signal.signal(sig, old)
+        if exc_type is None and self.raised is not None:
+            # arrived after the driver's last check: act on it now rather than lose it (the
+            # driver's handler then saves the final, consistent state)
+            raise KeyboardInterrupt
         return False

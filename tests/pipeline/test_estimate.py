@@ -38,3 +38,22 @@ def test_a_run_that_cannot_fit_is_refused_before_any_work(tmp_path, monkeypatch,
     assert not list(tmp_path.iterdir())  # nothing was started
     with pytest.raises(ConfigError):
         check_resources(cfg)
+
+
+@pytest.mark.parametrize("sets, factor", [
+    (["mapping=[{stretch: {n: 2, m: 2, p: 2}}]"], 4.0),  # x, y grow 2x; max_height caps z
+    (["flow.mirror=doubled"], 2.0),  # z mirrored as a doubled domain
+])
+def test_estimate_follows_stretch_and_a_doubled_mirror(sets, factor):
+    base = estimate_resources(load_config(QUICK))
+    est = estimate_resources(load_config(QUICK, sets))
+    assert est.flow_bytes / base.flow_bytes == pytest.approx(factor, rel=0.25)
+
+
+@pytest.mark.parametrize("sets, message", [
+    (["voxels.voxels_per_radius=null"], "give voxels_per_radius or voxel_size"),
+    (["voxels.voxel_size=1e-4", "flow.resolutions=[3, 4]"], "resolutions are voxels per median"),
+])
+def test_voxel_settings_the_estimate_and_the_ladder_cannot_use_are_refused(sets, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(QUICK, sets)

@@ -92,9 +92,28 @@ def test_temporaries_of_killed_writers_are_removed(tmp_path, done):
     _, _, res = done
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True).stdout.strip()
-    stale = tmp_path / f".p.h5.tmp-{dead}"
-    live = tmp_path / f".p.h5.tmp-{os.getppid()}"  # a running process: kept
-    stale.write_bytes(b"x" * 1000)
-    live.write_bytes(b"y")
+    from sedflow._h5 import _host
+
+    stale = tmp_path / f".p.h5.tmp-{_host()}-{dead}"
+    live = tmp_path / f".p.h5.tmp-{_host()}-{os.getppid()}"  # a running process: kept
+    other_host = tmp_path / f".p.h5.tmp-othernode-{dead}"  # its PID means nothing here: kept
+    for p in (stale, live, other_host):
+        p.write_bytes(b"x" * 1000)
     hdf5.save_packing(res.packing, tmp_path / "p.h5")
-    assert not stale.exists() and live.exists()
+    assert not stale.exists() and live.exists() and other_host.exists()
+
+
+def test_a_dataset_larger_than_the_free_space_is_refused_before_hdf5_writes(tmp_path, done,
+                                                                           monkeypatch):
+    """HDF5 2.0 / h5py 3.16 segfault when a chunked write meets a full disk (found on a
+    512 KiB tmpfs): store() checks the free space first and raises ENOSPC, one clear line."""
+    import shutil
+
+    _, _, res = done
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage",
+                        lambda p: real(p)._replace(free=100_000))  # 100 kB left
+    with pytest.raises(OSError, match="no space left on the device while writing") as e:
+        hdf5.save_packing(res.packing, tmp_path / "p.h5")
+    assert e.value.errno == errno.ENOSPC
+    assert not list(tmp_path.glob(".*tmp*")) and not (tmp_path / "p.h5").exists()

@@ -215,7 +215,8 @@ def _check_box(box: Box, r_max: float) -> None:
 def deposit(grading: Grading, box: Box, n_grains: int | None = None,
             fill_height: float | None = None, seed: int = 0, progress: bool | None = None,
             checkpoint: str | Path | None = None, resume: bool = True,
-            config: dict | None = None, search_step: float | None = None) -> Packing:
+            config: dict | None = None, search_step: float | None = None,
+            keep_checkpoint: bool = False) -> Packing:
     """Sediment grains of the given grading into ``box`` (Pilotti 1998, section 2).
 
     Parameters
@@ -236,7 +237,9 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
         ``SEDFLOW_PROGRESS=0/1`` overrides (:mod:`sedflow._progress`).
     checkpoint : path, optional
         HDF5 file written when the run is interrupted (Ctrl-C) and read on the next call with
-        the same arguments when ``resume`` is true; removed once the run completes.
+        the same arguments when ``resume`` is true; removed once the run completes, unless
+        ``keep_checkpoint`` (the pipeline removes it only after the packing is saved, so that
+        a failure while saving does not lose a resumed deposition).
     config : dict, optional
         Resolved configuration stored as provenance in the packing.
     search_step : float, optional
@@ -314,8 +317,8 @@ def deposit(grading: Grading, box: Box, n_grains: int | None = None,
         if bar is not None:
             bar.close()
     stats = dep.stats(n_dropped, elapsed0 + time.perf_counter() - t0)
-    if ckpt is not None and ckpt.exists():
-        ckpt.unlink()
+    if ckpt is not None and ckpt.exists() and not keep_checkpoint:
+        ckpt.unlink()  # (keep_checkpoint: the caller removes it once its product is saved)
     return dep.packing(grading.to_attrs(), seed, stats.to_attrs(), config)
 
 

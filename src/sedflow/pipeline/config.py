@@ -198,6 +198,12 @@ class VoxelConfig(_Section):
     max_height: Count | None = None
     supersample: Literal[1, 2, 4] = 1
 
+    @model_validator(mode="after")
+    def _resolution(self):
+        if self.voxels_per_radius is None and self.voxel_size is None:
+            raise ValueError("give voxels_per_radius or voxel_size (both are null)")
+        return self
+
 
 class FlowConfig(_Section):
     """Stage 3: lattice-Boltzmann permeability."""
@@ -262,6 +268,15 @@ class RunConfig(_Section):
         if not self.name or self.name in (".", "..") or any(c in self.name for c in "/\\\0"):
             raise ValueError(f"name: {self.name!r} must be a plain folder name (no '/', '\\', "
                              "'.' or '..'): it names the run folder")
+        return self
+
+    @model_validator(mode="after")
+    def _ladder_needs_voxels_per_radius(self):
+        if (self.flow is not None and self.flow.resolutions and self.voxels is not None
+                and self.voxels.voxel_size is not None):
+            raise ValueError("flow.resolutions are voxels per median radius, but voxels.voxel_size "
+                             f"= {self.voxels.voxel_size} fixes the size: give "
+                             "voxels.voxels_per_radius (and no voxel_size) for a ladder")
         return self
 
     @model_validator(mode="after")

@@ -90,10 +90,15 @@ def estimate_resources(cfg: RunConfig) -> ResourceEstimate:
     grading = cfg.grading.build()
     r50 = grading.quantile(0.5)
     r3 = float(np.mean(grading.sample(4096, np.random.default_rng(0)) ** 3))
-    v_grain = 4.0 / 3.0 * math.pi * r3
+    v_grain = max(4.0 / 3.0 * math.pi * r3, 1e-300)  # (radii of 1e-120 m underflow)
     d = cfg.deposition
     unit = r50 if d.box.unit == "median_radius" else 1.0
     lx, ly = d.box.lx * unit, d.box.ly * unit
+    # a stretch (eq. 6) scales the box and the bed before they are voxelised
+    sx = sy = sz = 1.0
+    for step in cfg.mapping:
+        if step.stretch is not None:
+            sx, sy, sz = sx * step.stretch.n, sy * step.stretch.m, sz * step.stretch.p
     if d.fill_height is not None:
         height = d.fill_height * (r50 if d.fill_unit == "median_radius" else 1.0)
         n = lx * ly * height * SOLID_DENSE / v_grain
@@ -108,10 +113,10 @@ def estimate_resources(cfg: RunConfig) -> ResourceEstimate:
     v = cfg.voxels
     if v is not None:
         h = v.voxel_size or r50 / v.voxels_per_radius
-        nz = height / h + 1
+        nz = sz * height / h + 1
         if v.max_height is not None:
             nz = min(nz, v.max_height)
-        dims = [lx / h + 1, ly / h + 1, nz]
+        dims = [sx * lx / h + 1, sy * ly / h + 1, nz]
         shape = tuple(int(min(x, 2**62)) for x in dims)
         n_vox = float(np.prod(dims))
         walls = (cfg.flow is not None and cfg.flow.wall_scheme == "interpolated")
@@ -123,6 +128,8 @@ def estimate_resources(cfg: RunConfig) -> ResourceEstimate:
             scale = 1.0
             if f.resolutions and v.voxel_size is None:
                 scale = (max(f.resolutions) / v.voxels_per_radius) ** 3
+            if f.mirror == "doubled":  # z always mirrored; x and y too in a walled box
+                scale *= 2 * (4 if d.boundary == "walls" else 1)
             n_flow = min(n_vox * max(scale, 1.0), 2.0**62)
             flow_bytes = int(min(_flow_bytes(int(n_flow), f) + n_flow, 2**62))
     return ResourceEstimate(n_grains, float(height), shape, dep_bytes, vox_bytes, flow_bytes,

@@ -22,15 +22,16 @@ class CorruptProductWarning(UserWarning):
 
 def cached_product(path: Path, load, force: bool):
     """The product cached at ``path``, or None: absent, ``force``, or unreadable (then a
-    warning names the file and the product is removed and recomputed)."""
+    warning names the file and the caller recomputes the product, which replaces it)."""
     if force or not path.exists():
         return None
     try:
         return load(path)
     except (OSError, KeyError, ValueError) as err:
+        # not deleted here: the recomputed product replaces it atomically, and a transient
+        # error (a lock held by another reader, EMFILE) must not cost a good file
         warnings.warn(f"{path}: the cached product cannot be read ({err}); recomputing it",
                       CorruptProductWarning, stacklevel=3)
-        path.unlink(missing_ok=True)
         return None
 
 
@@ -49,7 +50,10 @@ def run_folder_lock(folder: Path, wait: bool = True):
     except Timeout:
         if not wait:
             raise
-        holder = owner.read_text().strip() if owner.exists() else "another process"
+        try:
+            holder = owner.read_text().strip()
+        except OSError:  # released meanwhile (or not yet written)
+            holder = "another process"
         print(f"{folder}: in use by {holder}; waiting for it to finish", file=sys.stderr)
         lock.acquire()
     try:

@@ -15,6 +15,7 @@ import json
 import time
 from pathlib import Path
 
+from .._interrupt import StopFlag
 from .config import RunConfig
 from .products import cached_product, run_folder_lock
 
@@ -104,11 +105,17 @@ def _run_stages(cfg: RunConfig, out: Path, until: str, force: bool) -> RunResult
         from ..deposition import deposit
 
         box, fill = _deposition_args(cfg, grading)
-        packing = deposit(grading, box, n_grains=cfg.deposition.n_grains, fill_height=fill,
-                          seed=cfg.seed, progress=cfg.deposition.progress,
-                          checkpoint=path.with_suffix(".checkpoint.h5"), resume=not force,
-                          config=resolved, search_step=cfg.deposition.search_step)
-        save_packing(packing, path)
+        ckpt = path.with_suffix(".checkpoint.h5")
+        # a signal between the end of the deposition and the saved product is acted on after
+        # the save (StopFlag), and the checkpoint goes only once the product is on disk
+        with StopFlag():
+            packing = deposit(grading, box, n_grains=cfg.deposition.n_grains,
+                              fill_height=fill, seed=cfg.seed,
+                              progress=cfg.deposition.progress, checkpoint=ckpt,
+                              resume=not force, config=resolved,
+                              search_step=cfg.deposition.search_step, keep_checkpoint=True)
+            save_packing(packing, path)
+            ckpt.unlink(missing_ok=True)
         reused["packing"] = False
     timing["packing_s"] = time.perf_counter() - t0
     files["packing"] = str(path)

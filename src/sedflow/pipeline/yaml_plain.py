@@ -25,7 +25,7 @@ __all__ = ["PlainYAMLError", "load_plain"]
 
 _PLAIN_TAGS = {f"tag:yaml.org,2002:{t}" for t in
                ("null", "bool", "int", "float", "str", "seq", "map")}
-_FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
+_FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$")
 
 
 class PlainYAMLError(ValueError):
@@ -91,3 +91,7 @@ def load_plain(text: str):
         return yaml.load(text, Loader=_PlainLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
         raise PlainYAMLError(f"not valid YAML: {err}") from None
+    except (ValueError, KeyError, TypeError) as err:  # a scalar its tag cannot hold
+        raise PlainYAMLError(f"not valid YAML: a value does not fit its type ({err!r})") from None
+    except RecursionError:
+        raise PlainYAMLError("not valid YAML: nested too deeply") from None
