@@ -9,9 +9,11 @@ flow stage) are listed with the reason.
 
 from __future__ import annotations
 
+import base64
 import html
 import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -187,13 +189,16 @@ def write_report(result, grading) -> Path:
     if missing:
         md += ["## Not shown", ""] + [f"- {m}" for m in missing]
     (out / "report.md").write_text("\n".join(md) + "\n")
-    body = [f"<h1>sedflow run report: {html.escape(result.summary['name'])}</h1>",
-            "<table>" + "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(str(v))}</td>"
+    body = [f"<h1>sedflow run report: {_inline(result.summary['name'])}</h1>",
+            "<table>" + "".join(f"<tr><td>{_inline(k)}</td><td>{_inline(str(v))}</td>"
                                 "</tr>" for k, v in rows) + "</table>"]
     for title, p in figs:
-        body.append(f"<h2>{html.escape(title)}</h2><img src='{p.name}' style='max-width:90%'>")
+        # embedded: the HTML stays whole when mailed or moved without its PNGs
+        data = base64.b64encode(p.read_bytes()).decode("ascii")
+        body.append(f"<h2>{_inline(title)}</h2><img src='data:image/png;base64,{data}' "
+                    f"alt='{html.escape(title, quote=True)}' style='max-width:90%'>")
     if missing:
-        body.append("<h2>Not shown</h2><ul>" + "".join(f"<li>{html.escape(m)}</li>"
+        body.append("<h2>Not shown</h2><ul>" + "".join(f"<li>{_inline(m)}</li>"
                                                         for m in missing) + "</ul>")
     path = out / "report.html"
     tmp = out / ".report.html.tmp"
@@ -202,6 +207,11 @@ def write_report(result, grading) -> Path:
                    "td{padding:2px 12px}</style>" + "\n".join(body))
     os.replace(tmp, path)
     return path
+
+
+def _inline(text: str) -> str:
+    """HTML-escaped text with Markdown ``code`` spans as <code> (no raw backticks)."""
+    return re.sub(r"`([^`]*)`", r"<code>\1</code>", html.escape(str(text)))
 
 
 def _summary_rows(s: dict) -> list[tuple[str, str]]:

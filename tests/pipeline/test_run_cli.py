@@ -70,6 +70,19 @@ def test_quick_run_outputs_are_physical_and_reread(quick_run, reference_k):
     assert "porosity (exact, interior)" in first.stdout
 
 
+def test_report_html_is_self_contained(quick_run):
+    """Every figure is embedded (the HTML survives being moved without its PNGs), has alt
+    text, and no raw Markdown backticks reach the HTML."""
+    import re
+
+    out, _ = quick_run
+    text = (out / "report.html").read_text()
+    imgs = re.findall(r"<img [^>]*>", text)
+    assert len(imgs) >= 5
+    assert all("src='data:image/png;base64," in i and "alt='" in i for i in imgs)
+    assert "`" not in text
+
+
 def test_second_run_reuses_every_stage(quick_run):
     out, _ = quick_run
     again = _pipeline("run", "configs/quick.yaml", "--out", out)
