@@ -33,6 +33,7 @@ def _plt():
 def _save(fig, path: Path) -> Path:
     tmp = path.with_name(f".{path.stem}.tmp.png")
     fig.savefig(tmp, dpi=120, bbox_inches="tight")
+    _plt().close(fig)  # pyplot keeps every figure until closed (a study makes many reports)
     os.replace(tmp, path)
     return path
 
@@ -155,6 +156,10 @@ def write_report(result, grading) -> Path:
 
         for p in save_cross_sections(result.image, out, prefix="section"):
             figs.append((f"Cross-section {p.stem.removeprefix('section_')}", p))
+        ps = result.summary.get("characterization", {}).get("pore_size")
+        if ps and ps.get("diameters_m"):
+            figs.append(("Pore-size distribution (local thickness) beside the grain sizes",
+                         pore_size_plot(ps, result.packing, out / "pore_size.png")))
         figs.append(("Representative elementary volume (porosity of growing balls)",
                      rev_plot(result.image, float(np.median(result.packing.radii)),
                               out / "rev.png")))
@@ -209,6 +214,23 @@ def write_report(result, grading) -> Path:
     return path
 
 
+def pore_size_plot(ps: dict, packing, path: Path) -> Path:
+    """Cumulative pore volume against local-thickness diameter, with the grain diameters."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    d = np.asarray(ps["diameters_m"]) * 1e3
+    ax.step(d, np.cumsum(ps["volume_fraction"]), where="post",
+            label="pore volume (local thickness)")
+    g = np.sort(2e3 * np.asarray(packing.radii))
+    ax.plot(g, np.arange(1, g.size + 1) / g.size, label="grains by number (diameter)")
+    for key, ls in (("d10_m", ":"), ("d50_m", "--"), ("d90_m", ":")):
+        ax.axvline(ps[key] * 1e3, color="0.5", ls=ls, lw=0.8)
+    ax.set_xlabel("diameter [mm]")
+    ax.set_ylabel("cumulative fraction")
+    ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, path)
+
+
 def _inline(text: str) -> str:
     """HTML-escaped text with Markdown ``code`` spans as <code> (no raw backticks)."""
     return re.sub(r"`([^`]*)`", r"<code>\1</code>", html.escape(str(text)))
@@ -238,6 +260,10 @@ def _summary_rows(s: dict) -> list[tuple[str, str]]:
             if c.get(key) is not None:
                 v = c[key]
                 rows.append((label, f"{v:.4g}" if isinstance(v, float) else str(v)))
+        ps = c.get("pore_size")
+        if ps and ps.get("diameters_m"):
+            rows.append(("pore diameter d10 / d50 / d90 [m] (local thickness)",
+                         f"{ps['d10_m']:.3g} / {ps['d50_m']:.3g} / {ps['d90_m']:.3g}"))
     if "flow" in s:
         f = s["flow"]
         rows += _extrapolation_rows(f)

@@ -81,6 +81,19 @@ def test_report_html_is_self_contained(quick_run):
     assert len(imgs) >= 5
     assert all("src='data:image/png;base64," in i and "alt='" in i for i in imgs)
     assert "`" not in text
+    assert "pore_size.png" in (out / "report.md").read_text()
+
+
+def test_summary_has_the_pore_size_distribution(quick_run):
+    """Local-thickness diameters of the quick bed: below the grain diameter (pores are the
+    spaces between grains) and ordered. Measured d50 / 2 R50: 0.33 here (3 voxels per R50,
+    so d50 = 2 voxels: coarse), 0.50 on mixture D at 4 voxels per R50."""
+    out, _ = quick_run
+    s = json.loads((out / "summary.json").read_text())
+    ps = s["pore_size"]
+    d_grain = 2 * s["grading"]["nominal"]["median_radius"]
+    assert 0 < ps["d10_m"] <= ps["d50_m"] <= ps["d90_m"]
+    assert 0.2 * d_grain < ps["d50_m"] < d_grain
 
 
 def test_second_run_reuses_every_stage(quick_run):

@@ -368,6 +368,9 @@ def characterize(image: VoxelImage, grains: Grains | None = None, packing=None,
     if grains is not None and grains.is_spheres and grains.inflation == 1.0:
         out["specific_surface_exact_per_m"] = exact_specific_surface(grains,
                                                                      *surface_bounds(image))
+    from .pore_size import pore_size_distribution
+
+    out["pore_size"] = pore_size_distribution(image)
     con = connectivity(image)
     out.update({k: (list(v) if isinstance(v, tuple) else v)
                 for k, v in dataclasses.asdict(con).items() if k != "isolated_sizes"})

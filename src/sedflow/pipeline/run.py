@@ -193,6 +193,9 @@ def _stage_voxels(cfg, result, hashes, resolved, force, timing):
     t0 = time.perf_counter()
     result.summary["characterization"] = characterize(
         image, grains, surface=find_spec("skimage") is not None)
+    ps = result.summary["characterization"]["pore_size"]
+    result.summary["pore_size"] = {k: ps[k] for k in ("mean_diameter_m", "d10_m", "d50_m",
+                                                      "d90_m", "method")}
     timing["characterization_s"] = time.perf_counter() - t0
 
 
