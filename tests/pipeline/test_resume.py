@@ -130,3 +130,33 @@ def test_force_after_a_resumed_run_recomputes(tmp_path, monkeypatch, reference):
     assert not any(forced.reused.values())
     assert steps[0] == 2  # the flow started from step 0, not from a checkpoint
     _assert_same(tmp_path, reference)
+
+
+def test_a_failed_save_keeps_the_resumed_checkpoints(tmp_path, monkeypatch, reference):
+    """An interrupted flow, then a resumed run whose save fails (a full disk):
+    the checkpoints survive until the products are on disk, and the next run still gives the
+    uninterrupted result (the checkpoints used to go before the product was saved)."""
+    import errno
+
+    import sedflow.io.flow_h5 as flow_h5
+
+    def hook(steps):
+        if steps == 40:
+            _signal_once()
+
+    monkeypatch.setattr(stepping, "_after_pair_hook", hook)
+    with pytest.raises(KeyboardInterrupt):
+        run(_cfg(), out_dir=tmp_path)
+    monkeypatch.setattr(stepping, "_after_pair_hook", None)
+    assert list(tmp_path.glob("flow-*.checkpoint.h5"))
+
+    def full(*args, **kw):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(flow_h5, "save_flow", full)  # the stage imports it at call time
+    with pytest.raises(OSError):
+        run(_cfg(), out_dir=tmp_path)
+    assert list(tmp_path.glob("flow-*.checkpoint.h5"))  # kept: the product was not saved
+    monkeypatch.undo()
+    run(_cfg(), out_dir=tmp_path)
+    _assert_same(tmp_path, reference)

@@ -115,6 +115,7 @@ def permeability(
     progress: bool | None = None,
     return_velocity: bool = False,
     checkpoint=None,
+    keep_checkpoint: bool = False,
 ) -> FlowResult:
     """Darcy permeability of a voxel image by a D3Q19 lattice-Boltzmann Stokes-flow simulation.
 
@@ -186,7 +187,8 @@ def permeability(
         HDF5 file: on SIGINT/SIGTERM the run stops after the current step pair, saves its state
         there (atomically) and raises ``KeyboardInterrupt``; called again with the same
         arguments it resumes to the same result as an uninterrupted run.  Removed when the run
-        completes.
+        completes, unless ``keep_checkpoint`` (the pipeline removes it once the flow product is
+        saved, so that a failure while saving does not lose a resumed run).
 
     Returns
     -------
@@ -331,7 +333,8 @@ def permeability(
                            hist=np.asarray(run["hist"], np.float64).reshape(-1, 4))
         if checkpoint is not None and len(run_axes) > 1:
             save_checkpoint(checkpoint, fp, state)
-    remove_checkpoint(checkpoint)
+    if not keep_checkpoint:
+        remove_checkpoint(checkpoint)
 
     converged = all(out["conv"])
     re_max, ma_max = max(out["re"]), max(out["ma"])

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._interrupt import StopFlag
 from .products import cached_product
 
 
@@ -23,8 +24,8 @@ def flow_kwargs(f, image, walls, checkpoint) -> dict:
     boundary = tuple("periodic" if p else "mirror" for p in image.periodic)
     return dict(direction=f.direction, tau=f.tau, collision=f.collision, dtype=f.dtype,
                 tol=f.tol, window=f.window, max_steps=f.max_steps, boundary=boundary,
-                progress=f.progress, checkpoint=checkpoint, mirror=f.mirror,
-                walls=walls if f.wall_scheme == "interpolated" else None)
+                progress=f.progress, checkpoint=checkpoint, keep_checkpoint=True,
+                mirror=f.mirror, walls=walls if f.wall_scheme == "interpolated" else None)
 
 
 def rung_image(grains, base, base_vpr, vpr):
@@ -106,13 +107,16 @@ def run_ladder(cfg, grains, base_image, base_result, out_dir: Path, flow_hash: s
                 key[6:]: int(v) for key, v in res.items() if key.startswith("links_")}
         else:
             image, walls = rung_image(grains, base_image, base_vpr, vpr)
-            kw = flow_kwargs(f, image, walls, path.with_suffix(".checkpoint.h5"))
+            ckpt = path.with_suffix(".checkpoint.h5")
+            kw = flow_kwargs(f, image, walls, ckpt)
             kw.update(_start(f, base_result, image))
-            res = permeability(image.alpha, image.voxel_size, return_velocity=False, **kw)
-            save_flow(res, path, config=cfg.model_dump(mode="json"), seed=cfg.seed,
-                      extra={"rung_shape": np.asarray(image.shape),
-                             "voxels_per_radius": vpr,
-                             "plug_m": np.asarray(image.shape) * image.voxel_size})
+            with StopFlag():  # a signal while saving is acted on after the save
+                res = permeability(image.alpha, image.voxel_size, return_velocity=False, **kw)
+                save_flow(res, path, config=cfg.model_dump(mode="json"), seed=cfg.seed,
+                          extra={"rung_shape": np.asarray(image.shape),
+                                 "voxels_per_radius": vpr,
+                                 "plug_m": np.asarray(image.shape) * image.voxel_size})
+                ckpt.unlink(missing_ok=True)  # only once the rung's product is on disk
             k, err = res.k_m2, float(np.max(res.convergence_error))
             steps, secs = int(np.max(res.steps)), float(res.wall_time_s)
             shape, h, links = list(image.shape), image.voxel_size, res.links

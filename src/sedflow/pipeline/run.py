@@ -225,7 +225,8 @@ def _stage_flow(cfg, result, hashes, resolved, force, timing):
         result.reused["flow"] = True
     else:
         image = result.image
-        kw = flow_kwargs(f, image, result.walls, path.with_suffix(".checkpoint.h5"))
+        ckpt = path.with_suffix(".checkpoint.h5")
+        kw = flow_kwargs(f, image, result.walls, ckpt)
         start_from_base = bool(f.resolutions) and f.ladder_start == "base"
         flow = permeability(image.alpha, image.voxel_size,
                             return_velocity=f.save_velocity or start_from_base, **kw)
@@ -235,7 +236,9 @@ def _stage_flow(cfg, result, hashes, resolved, force, timing):
             extra = {"ladder": rungs, "extrapolation": ex.to_dict()}
         if not f.save_velocity and flow.velocity is not None:
             flow = dataclasses.replace(flow, velocity=None)
-        save_flow(flow, path, config=resolved, seed=cfg.seed, extra=extra)
+        with StopFlag():  # a signal while saving is acted on after the save
+            save_flow(flow, path, config=resolved, seed=cfg.seed, extra=extra)
+            ckpt.unlink(missing_ok=True)  # only once the flow product is on disk
         result.reused["flow"] = False
     timing["flow_s"] = time.perf_counter() - t0
     result.files["flow"] = str(path)
