@@ -39,6 +39,14 @@ from .study.execute import (  # noqa: F401
     run_study,
     write_json,
 )
+from .study.keys import (  # noqa: F401
+    NOT_VARIED,
+    _did_you_mean,
+    _get_path,
+    _set_path,
+    _strip,
+    check_key_path,
+)
 from .study.plots import (  # noqa: F401
     _point_label,
     plot_study,
@@ -48,7 +56,6 @@ from .study.plots import (  # noqa: F401
 from .study.spec import (  # noqa: F401
     AGGREGATED,
     METRICS,
-    NOT_VARIED,
     RESULT_FILE,
     RESULT_VERSION,
     STUDY_KEYS,
@@ -59,15 +66,10 @@ from .study.spec import (  # noqa: F401
     Study,
     StudyError,
     _base_config,
-    _did_you_mean,
     _expected_hash,
-    _get_path,
     _points,
     _quiet,
     _seeds,
-    _set_path,
-    _strip,
-    check_key_path,
     load_study,
     parse_study,
     point_id,
