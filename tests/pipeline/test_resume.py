@@ -96,32 +96,30 @@ def test_voxels_interrupt_while_saving(tmp_path, monkeypatch, reference):
     _assert_same(tmp_path, reference)
 
 
+def _interrupt_flow_at(at, monkeypatch, out):
+    """Run until a real SIGINT after flow step pair ``at``; the flow checkpoint is left."""
+    def hook(steps):
+        if steps == at:
+            _signal_once()
+
+    monkeypatch.setattr(stepping, "_after_pair_hook", hook)
+    with pytest.raises(KeyboardInterrupt):
+        run(_cfg(), out_dir=out)
+    monkeypatch.setattr(stepping, "_after_pair_hook", None)
+    assert list(out.glob("flow-*.checkpoint.h5"))
+
+
 @pytest.mark.parametrize("at_steps", [(40,), (200, 600)])
 def test_flow_interrupts(tmp_path, monkeypatch, reference, at_steps):
     """One or two interrupts of the flow stage, each resumed from its checkpoint."""
     for at in at_steps:
-        def hook(steps, at=at):
-            if steps == at:
-                _signal_once()
-
-        monkeypatch.setattr(stepping, "_after_pair_hook", hook)
-        with pytest.raises(KeyboardInterrupt):
-            run(_cfg(), out_dir=tmp_path)
-        assert list(tmp_path.glob("flow-*.checkpoint.h5"))
-    monkeypatch.setattr(stepping, "_after_pair_hook", None)
+        _interrupt_flow_at(at, monkeypatch, tmp_path)
     run(_cfg(), out_dir=tmp_path)
     _assert_same(tmp_path, reference)
 
 
 def test_force_after_a_resumed_run_recomputes(tmp_path, monkeypatch, reference):
-    def hook(steps):
-        if steps == 100:
-            _signal_once()
-
-    monkeypatch.setattr(stepping, "_after_pair_hook", hook)
-    with pytest.raises(KeyboardInterrupt):
-        run(_cfg(), out_dir=tmp_path)
-    monkeypatch.setattr(stepping, "_after_pair_hook", None)
+    _interrupt_flow_at(100, monkeypatch, tmp_path)
     first = run(_cfg(), out_dir=tmp_path)
     assert first.reused == {"packing": True, "voxels": True, "flow": False}
     steps = []
@@ -140,15 +138,7 @@ def test_a_failed_save_keeps_the_resumed_checkpoints(tmp_path, monkeypatch, refe
 
     import sedflow.io.flow_h5 as flow_h5
 
-    def hook(steps):
-        if steps == 40:
-            _signal_once()
-
-    monkeypatch.setattr(stepping, "_after_pair_hook", hook)
-    with pytest.raises(KeyboardInterrupt):
-        run(_cfg(), out_dir=tmp_path)
-    monkeypatch.setattr(stepping, "_after_pair_hook", None)
-    assert list(tmp_path.glob("flow-*.checkpoint.h5"))
+    _interrupt_flow_at(40, monkeypatch, tmp_path)
 
     def full(*args, **kw):
         raise OSError(errno.ENOSPC, "No space left on device")
