@@ -160,6 +160,12 @@ def _add_export_parser(sub) -> None:
     e.add_argument("--flow-axis", choices=("x", "y", "z"), default=None,
                    help="palabos: the sedflow axis written as Palabos' x (its permeability "
                         "example's flow direction; z for the vertical k; default x)")
+    e.add_argument("--surface", choices=("exact", "voxel", "smooth"), default=None,
+                   help="stl: exact grains meshed from the packing (default), the voxel "
+                        "surface, or the voxel surface smoothed")
+    e.add_argument("--subdivisions", type=int, default=None,
+                   help="stl --surface exact: icosphere subdivisions per grain, 1..6 "
+                        "(20*4^K triangles per grain; default 3)")
     e.add_argument("--force", action="store_true", help="replace existing output files")
     e.set_defaults(func=_cmd_export)
 
@@ -170,12 +176,29 @@ def _cmd_export(args) -> int:
     try:
         written = export(args.source, args.format, out=args.out, pore_value=args.pore_value,
                          solid_value=args.solid_value, overwrite=args.force,
-                         flow_axis=args.flow_axis)
+                         flow_axis=args.flow_axis, surface=args.surface,
+                         subdivisions=args.subdivisions)
     except ImportError as err:
         raise ValueError(str(err)) from err
     for p in written:
         print(p)
+    if args.format == "stl":
+        _print_surface_report(written[1])
     return 0
+
+
+def _print_surface_report(path: Path) -> None:
+    """One line from the STL's JSON report: triangles and areas against the exact one."""
+    import json
+
+    r = json.loads(Path(path).read_text())
+    a = r["area_m2"]
+    line = (f"{r['surface']} surface: {r['triangles']:,} triangles, grain-pore interface "
+            f"{a['interface_m2']:.5g} m2, caps on the box faces {a['caps_m2']:.4g} m2")
+    if r["interface_error"] is not None:
+        line += (f"; exact interface (spheres) {r['exact_interface_m2']:.5g} m2, "
+                 f"{100 * r['interface_error']:+.2f} %")
+    print(line)
 
 
 def _add_sweep_parser(sub) -> None:

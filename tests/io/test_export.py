@@ -345,7 +345,7 @@ def test_csv_from_grains_inflated_and_refuses_stretched(tmp_path):
 
 def test_stl_sphere_surface_closed_and_bounded(tmp_path):
     image = _sphere_image()
-    (out,) = ex.export_stl(image, tmp_path / "grains.stl")
+    out, side = ex.export_stl(image, tmp_path / "grains.stl")
     normals, tri = ex.read_stl(out)
     verts, faces = ex.grain_surface(image)
     assert len(tri) == len(faces) > 100
@@ -354,18 +354,22 @@ def test_stl_sphere_surface_closed_and_bounded(tmp_path):
     np.testing.assert_allclose(tri.reshape(-1, 3).max(0), centre + 4 * H, atol=0.6 * H)
     outward = np.einsum("ij,ij->i", tri.mean(1) - centre, normals)
     assert np.all(outward > 0)
-    assert out.read_bytes()[:15] == b"sedflow grains,"
+    assert out.read_bytes()[:22] == b"sedflow grains, m, vox"
+    report = json.loads(side.read_text())
+    assert (report["surface"], report["triangles"]) == ("voxel", len(faces))
+    assert report["exact_interface_m2"] is None  # no grains given
     pv = pytest.importorskip("pyvista")
     mesh = pv.read(out).clean()
     assert mesh.n_cells == len(faces) and mesh.n_open_edges == 0
     # enclosed volume close to the voxel solid volume
     assert mesh.volume == pytest.approx(np.count_nonzero(image.alpha == 0) * H**3, rel=0.05)
+    assert report["area_m2"]["total_m2"] == pytest.approx(mesh.area, rel=1e-6)
 
 
 def test_stl_grain_cut_by_the_box_is_capped(tmp_path):
     pv = pytest.importorskip("pyvista")
     image = _sphere_image(n=10, radius=4.0, centre=(0.0, 4.5, 4.5))  # half outside x = 0
-    (out,) = ex.export_stl(image, tmp_path / "cut")
+    out, _ = ex.export_stl(image, tmp_path / "cut")
     _, tri = ex.read_stl(out)
     assert tri[..., 0].min() == pytest.approx(0.0, abs=1e-9)  # cap lies on the box face
     assert pv.read(out).clean().n_open_edges == 0
@@ -373,6 +377,92 @@ def test_stl_grain_cut_by_the_box_is_capped(tmp_path):
                        region="box", periodic=(False, False, False))
     with pytest.raises(ValueError, match="no grain voxels"):
         ex.export_stl(empty, tmp_path / "none")
+
+
+@pytest.fixture
+def sphere_run(tmp_path):
+    """A run folder whose voxels were made from its packing (so the exact grains can be
+    remade): six spheres, two of them cut by the image box."""
+    from sedflow.grains import map_grains, void_indicator
+
+    d = tmp_path / "spheres"
+    d.mkdir()
+    cen = [[2e-3, 2e-3, 1.5e-3], [5e-3, 2e-3, 1.2e-3], [2e-3, 5e-3, 1.4e-3],
+           [5.5e-3, 5.5e-3, 1.1e-3], [3.5e-3, 3.5e-3, 3.4e-3], [0.5e-3, 6e-3, 3.0e-3]]
+    pk = Packing(centres=np.array(cen), radii=np.array([1.0, 1.1, 0.9, 1.0, 1.2, 0.8]) * 1e-3,
+                 supports=np.full((6, 3), -100, np.int32), drop_index=np.arange(6),
+                 box=Box(7e-3, 7e-3, "walls"), grading={"kind": "test"}, seed=11,
+                 stats={"n_settled": 6}, config={})
+    save_packing(pk, d / "packing-aaaa.h5")
+    grains = map_grains(pk, [], seed=2)
+    image = void_indicator(grains, voxel_size=2.5e-4, region=((0, 0, 0), (7e-3, 7e-3, 4e-3)))
+    save_voxels(image, d / "voxels-bbbb.h5")
+    return d, grains, image
+
+
+def test_stl_exact_grains_from_a_run_folder_read_by_trimesh(sphere_run, tmp_path, capsys):
+    """The default stl surface of a run folder is the exact grains: one closed shell per
+    grain (trimesh, an independent reader, finds them watertight with outward normals),
+    inside the image box, with the interface area of the spheres within the icosphere's
+    deficit (k = 3: 0.9952) and the figures printed and in the JSON report."""
+    trimesh = pytest.importorskip("trimesh")
+    from sedflow.grains.surface_mesh import sphere_interface_area
+
+    d, grains, image = sphere_run
+    assert main(["export", str(d), "--format", "stl", "--out", str(tmp_path / "g.stl")]) == 0
+    printed = capsys.readouterr().out
+    report = json.loads((tmp_path / "g.json").read_text())
+    exact = sphere_interface_area(grains, *image.bounds)
+    assert report["surface"] == "exact" and report["parameters"]["subdivisions"] == 3
+    assert report["exact_interface_m2"] == pytest.approx(exact, rel=1e-12)
+    assert report["interface_error"] == pytest.approx(0.9952 - 1, abs=1e-3)
+    assert f"{report['triangles']:,} triangles" in printed and "exact interface" in printed
+    mesh = trimesh.load(tmp_path / "g.stl")
+    assert len(mesh.faces) == report["triangles"]
+    parts = mesh.split(only_watertight=False)
+    assert len(parts) == 6 and all(p.is_watertight and p.volume > 0 for p in parts)
+    lo, hi = (np.asarray(b) for b in image.bounds)
+    assert np.all(mesh.bounds[0] >= lo - 1e-9) and np.all(mesh.bounds[1] <= hi + 1e-9)
+    # the enclosed solid volume is the spheres' volume in the box to the polyhedron's deficit
+    solid = (1 - grains.exact_porosity(lo, hi)) * np.prod(hi - lo)
+    assert mesh.volume == pytest.approx(solid, rel=0.01)
+
+
+def test_stl_surface_options_and_refusals(sphere_run, tmp_path):
+    d, _, _ = sphere_run
+    files = ex.export(d, "stl", out=tmp_path / "v.stl", surface="smooth")
+    assert json.loads(files[1].read_text())["surface"] == "smooth"
+    files = ex.export(d / "voxels-bbbb.h5", "stl", out=tmp_path / "k2.stl", subdivisions=2)
+    assert json.loads(files[1].read_text())["parameters"]["triangles_per_grain"] == 320
+    with pytest.raises(ValueError, match="only --format stl has a surface"):
+        ex.export(d, "raw", out=tmp_path / "r", surface="exact")
+    with pytest.raises(ValueError, match="only --surface exact is subdivided"):
+        ex.export(d, "stl", out=tmp_path / "x.stl", surface="voxel", subdivisions=2)
+    (d / "packing-aaaa.h5").unlink()
+    with pytest.raises(ValueError, match="'exact' needs the packing of voxels-bbbb.h5"):
+        ex.export(d / "voxels-bbbb.h5", "stl", out=tmp_path / "y.stl")
+
+
+def test_stl_refuses_a_packing_that_is_not_the_voxels_one(run_dir, tmp_path):
+    d, _, _ = run_dir  # a random image saved beside an unrelated packing
+    with pytest.raises(ValueError, match="is not the packing of these voxels"):
+        ex.export(d, "stl", out=tmp_path / "z.stl")
+    (out, _) = ex.export(d, "stl", out=tmp_path / "z.stl", surface="voxel")
+    assert out.exists()
+
+
+def test_raw_mhd_read_by_simpleitk(tmp_path):
+    """SimpleITK (ITK's MetaImage reader) opens the .mhd with the voxel size, the voxel-centre
+    origin and the values in [z, y, x] order."""
+    sitk = pytest.importorskip("SimpleITK")
+    image = _image()
+    _, mhd = ex.export_raw(image, tmp_path / "img", pore_value=255, solid_value=7)
+    img = sitk.ReadImage(str(mhd))
+    assert img.GetSize() == image.shape
+    np.testing.assert_allclose(img.GetSpacing(), (H, H, H))
+    np.testing.assert_allclose(img.GetOrigin(), np.asarray(ORIGIN) + H / 2)
+    arr = sitk.GetArrayFromImage(img)  # [z, y, x]
+    np.testing.assert_array_equal(arr.transpose(2, 1, 0), np.where(image.alpha == 1, 255, 7))
 
 
 # ----------------------------------------------------------------------------- sources, CLI

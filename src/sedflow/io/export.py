@@ -18,7 +18,7 @@ xdmf       ``X.h5`` + ``X.xdmf``              ParaView, VisIt
 palabos    ``X.dat`` (ASCII 0/1/2) + ``.json``  Palabos porous-media examples
 lbpm       ``X.raw`` (uint8) + ``X.db``         LBPM (``Domain`` block of the input database)
 csv        ``X.csv`` (x, y, z, r) [m]         DEM codes (LIGGGHTS, YADE)
-stl        ``X.stl`` (binary, metres)         OpenFOAM snappyHexMesh
+stl        ``X.stl`` (binary, metres) + .json OpenFOAM snappyHexMesh (exact grains)
 =========  =================================  ===========================================
 
 Axis convention of the source: ``alpha[ix, iy, iz]``, 1 pore, 0 grain; voxel ``i`` spans
@@ -123,6 +123,10 @@ def _resolve(source, fmt: str) -> dict[str, Path]:
             flow = _latest(src, "flow", required=False)
             if flow is not None:
                 files["flow"] = flow
+        if fmt == "stl":
+            packing = _latest(src, "packing", required=False)
+            if packing is not None:
+                files["packing"] = packing
         return files
     if not src.exists():
         raise ValueError(f"source: {str(src)!r} does not exist (give a run folder or a "
@@ -132,7 +136,33 @@ def _resolve(source, fmt: str) -> dict[str, Path]:
     if kind not in ok:
         raise ValueError(f"source: {src.name} is a {kind} file; --format {fmt} needs a "
                          f"{' or '.join(ok)} file (or the run folder)")
-    return {kind: src}
+    files = {kind: src}
+    if fmt == "stl":  # the exact grains come from the packing beside the voxels, if any
+        try:
+            packing = _latest(src.parent, "packing", required=False)
+        except ValueError:
+            packing = None
+        if packing is not None:
+            files["packing"] = packing
+    return files
+
+
+def grains_of_image(packing_path: Path, image):
+    """The mapped grains a voxel image was made from: its packing with the image's mappings
+    and grains seed (``map_grains`` is deterministic); refused when the packing is another
+    one (grain count or packing seed differ)."""
+    from ..grains import map_grains
+    from .hdf5 import load_packing
+
+    pk = load_packing(packing_path)
+    prov = image.provenance
+    made_from = (prov.get("n_grains"), (prov.get("source") or {}).get("packing_seed"))
+    if made_from != (pk.n_grains, pk.seed):
+        raise ValueError(f"source: {packing_path.name} ({pk.n_grains} grains, seed {pk.seed}) "
+                         f"is not the packing of these voxels ({made_from[0]} grains, seed "
+                         f"{made_from[1]}); use --surface voxel or the run folder of the voxels")
+    chain = [{k: v for k, v in m.items() if k != "mean_volume_factor"} for m in image.mappings]
+    return map_grains(pk, chain, seed=prov.get("grains_seed"))
 
 
 def _read_velocity(path: Path):
@@ -154,7 +184,8 @@ def default_out(source, fmt: str, files: dict) -> Path:
 
 def export(source, fmt: str, out=None, pore_value: int | None = None,
            solid_value: int | None = None, overwrite: bool = False,
-           flow_axis: str | None = None) -> list[Path]:
+           flow_axis: str | None = None, surface: str | None = None,
+           subdivisions: int | None = None) -> list[Path]:
     """Export a run folder's product, or one HDF5 product, to ``fmt``.
 
     Parameters
@@ -173,6 +204,11 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
     flow_axis : {"x", "y", "z"}, optional
         ``palabos`` only: the sedflow axis written as Palabos' x (its permeability example's
         flow direction); default x. Refused for other formats.
+    surface : {"exact", "voxel", "smooth"}, optional
+        ``stl`` only (default ``exact``: the grains meshed from the packing of the run folder,
+        or the packing beside the voxels file). Refused for other formats.
+    subdivisions : int, optional
+        ``stl`` with ``surface="exact"``: icosphere subdivisions per grain (default 3).
     overwrite : bool
         Replace existing output files (``--force``); otherwise an existing file is refused.
         A target that exists but is not a regular file (a device, a socket) is always refused.
@@ -194,6 +230,12 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
                          "(see docs/exports.md)")
     if flow_axis is not None and fmt != "palabos":
         raise ValueError(f"flow_axis: only --format palabos has a flow axis (got --format {fmt})")
+    if (surface is not None or subdivisions is not None) and fmt != "stl":
+        raise ValueError(f"surface/subdivisions: only --format stl has a surface (got --format "
+                         f"{fmt})")
+    if subdivisions is not None and surface not in (None, "exact"):
+        raise ValueError(f"subdivisions: only --surface exact is subdivided (got --surface "
+                         f"{surface})")
     labels = {"pore_value": 1 if pore_value is None else pore_value,
               "solid_value": 0 if solid_value is None else solid_value}
     if fmt in LABELLED:
@@ -247,4 +289,21 @@ def export(source, fmt: str, out=None, pore_value: int | None = None,
         return writer(image, target, velocity=velocity)
     if fmt == "palabos":
         return writer(image, target, flow_axis=flow_axis or "x")
+    if fmt == "stl":
+        surface = surface or "exact"
+        grains = None
+        if "packing" in files:
+            try:
+                grains = grains_of_image(files["packing"], image)
+            except ValueError:
+                if surface == "exact":
+                    raise
+                # an image surface needs no grains; the report then has no exact area
+        elif surface == "exact":
+            raise ValueError(f"surface: 'exact' needs the packing of {files['voxels'].name} "
+                             "(give the run folder, or keep packing-*.h5 beside the voxels "
+                             "file); or use --surface voxel / smooth")
+        return writer(image, target, surface=surface, grains=grains,
+                      subdivisions=3 if subdivisions is None else subdivisions,
+                      source=files["voxels"].name)
     return writer(image, target)

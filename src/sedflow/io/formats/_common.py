@@ -20,7 +20,7 @@ SUFFIXES = {
     "palabos": (".dat", ".json"),
     "lbpm": (".raw", ".db"),
     "csv": (".csv",),
-    "stl": (".stl",),
+    "stl": (".stl", ".json"),
 }
 #: formats whose output carries configurable pore/solid label values
 LABELLED = ("raw", "tiff", "lbpm")
