@@ -130,3 +130,20 @@ def test_version_module_entry_and_json_info(tmp_path):
 
     d = json.loads(info)
     assert d["/voxels/alpha"]["shape"] == [4, 4, 4] and d["/voxels"]["kind"] == "group"
+
+
+def test_shell_completion_lists_sub_commands_and_choices():
+    """argcomplete (an optional extra) completes sub-commands and option choices when the
+    shell asks (it writes the candidates to file descriptor 8)."""
+    pytest.importorskip("argcomplete")
+    import os
+
+    def complete(line):
+        env = dict(os.environ, _ARGCOMPLETE="1", COMP_LINE=line, COMP_POINT=str(len(line)),
+                   _ARGCOMPLETE_IFS="\n")
+        out = subprocess.run(["bash", "-c", f"'{sys.executable}' -m sedflow 8>&1 9>/dev/null"],
+                             env=env, capture_output=True, text=True, timeout=60)
+        return out.stdout.split()
+
+    assert complete("pipeline ex") == ["export"]
+    assert set(complete("pipeline export runs/x --surface ")) == {"exact", "voxel", "smooth"}

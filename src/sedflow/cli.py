@@ -371,13 +371,28 @@ def _unexpected(err: BaseException) -> int:
     return 1
 
 
+def _shell_completion(parser) -> None:
+    """Tab completion when the shell asks (argcomplete, optional: ``pip install argcomplete``
+    and ``eval "$(register-python-argcomplete pipeline)"``). Outside a completion request
+    argcomplete returns at once; without the package nothing happens."""
+    if "_ARGCOMPLETE" not in os.environ:
+        return
+    try:
+        import argcomplete
+    except ImportError:
+        return
+    argcomplete.autocomplete(parser)
+
+
 def main(argv=None) -> int:
     """Run the ``pipeline`` command; every expected failure is one line and an exit code."""
     import warnings
 
     from .pipeline.config import ConfigError
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    _shell_completion(parser)
+    args = parser.parse_args(argv)
     if args.quiet:
         os.environ["SEDFLOW_PROGRESS"] = "0"
     warnings.showwarning = _one_line_warnings

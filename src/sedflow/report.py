@@ -46,7 +46,7 @@ def grading_plot(packing, grading, path: Path) -> Path:
     ax.step(r * 1e3, np.arange(1, r.size + 1) / r.size, where="post", label="realised")
     style = "o" if grading.discrete else "-"
     ax.plot(grading.radii * 1e3, grading.cdf, style, mfc="none", label="nominal")
-    ax.set_xscale("log")
+    _log_x_plain_labels(ax)
     ax.set_xlabel("radius r [mm]")
     ax.set_ylabel("F(r), by number")
     ax.legend()
@@ -71,19 +71,60 @@ def profile_plot(packing, image, path: Path) -> Path:
     return _save(fig, path)
 
 
-def velocity_plot(image, velocity: np.ndarray, path: Path) -> Path:
-    """|u| on the vertical mid-plane x = const, grains masked."""
+def _log_x_plain_labels(ax) -> None:
+    """Log x scale with plain labels (``1.5, 2, 3, 5``), as many per decade as the range
+    leaves room for (the default minor labels ``3 x 10^0``, ``4 x 10^0`` ran into each
+    other)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_xscale("log")
+    lo, hi = ax.get_xlim()
+    decades = np.log10(hi / lo) if lo > 0 else 3.0
+    subs = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0) if decades <= 1.5 else \
+        (1.0, 2.0, 5.0) if decades <= 3.0 else (1.0,)
+    axis = ax.xaxis
+    axis.set_major_locator(LogLocator(base=10, subs=subs))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def velocity_plot(image, velocity: np.ndarray, path: Path, k_m2: float | None = None) -> Path:
+    """``|u| / <u>`` on the vertical plane of the vertical cross-section, grains black.
+
+    Same plane, coordinates (the image's, in mm) and grain colour as
+    :func:`~sedflow.grains.characterize.save_cross_sections`. The velocity is divided by the
+    mean pore velocity along the flow axis (the axis of the largest mean component), so the
+    figure holds for any pressure gradient: with ``G`` [Pa/m] and viscosity ``mu`` [Pa s],
+    ``<u> = k G / (mu phi)`` (the title gives it for water at 10 Pa/m when ``k_m2`` is known;
+    steep gradients leave the Stokes regime the solver assumes).
+    """
     plt = _plt()
-    u = np.sqrt(np.sum(velocity.astype(np.float64) ** 2, axis=0))
-    ix = u.shape[0] // 2
-    sl = np.ma.masked_where(image.alpha[ix] == 0, u[ix])
-    fig, ax = plt.subplots(figsize=(5, 5))
-    h = image.voxel_size * 1e3
-    ext = (0, sl.shape[0] * h, 0, sl.shape[1] * h)
-    im = ax.imshow(sl.T, origin="lower", extent=ext, cmap="viridis")
+    from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+    v = velocity.astype(np.float64)
+    pore = image.alpha == 1
+    mean = np.array([v[a][pore].mean() if pore.any() else 0.0 for a in range(3)])
+    flow_axis = int(np.argmax(np.abs(mean)))
+    u = np.sqrt(np.sum(v**2, axis=0)) / (abs(mean[flow_axis]) or 1.0)
+    lo, hi = image.bounds
+    h = image.voxel_size
+    ix = int(np.clip(np.floor((0.5 * (lo[0] + hi[0]) - lo[0]) / h), 0, image.shape[0] - 1))
+    sl = np.ma.masked_where(~pore[ix], u[ix])
+    aspect = (hi[2] - lo[2]) / (hi[1] - lo[1])
+    fig, ax = plt.subplots(figsize=(6.6, 6 * aspect + 0.8))
+    cmap = plt.get_cmap("viridis").with_extremes(bad="black")
+    ext = (lo[1] * 1e3, hi[1] * 1e3, lo[2] * 1e3, hi[2] * 1e3)
+    im = ax.imshow(sl.T, origin="lower", extent=ext, cmap=cmap, interpolation="nearest")
     ax.set_xlabel("y [mm]")
     ax.set_ylabel("z [mm]")
-    fig.colorbar(im, ax=ax, label="|u| (lattice units)")
+    title = f"|u| / <u_{'xyz'[flow_axis]}>, x = {(lo[0] + (ix + 0.5) * h) * 1e3:.2f} mm"
+    if k_m2:
+        phi = float(pore.mean())
+        title += (f"\n<u> = k G / (mu phi) = {k_m2 * 10.0 / 1e-3 / phi * 1e3:.3g} mm/s "
+                  "for water at G = 10 Pa/m")
+    ax.set_title(title, fontsize=10)
+    cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.08)
+    fig.colorbar(im, cax=cax, label="|u| / <u> (pore mean)")
     return _save(fig, path)
 
 
@@ -175,8 +216,10 @@ def write_report(result, grading) -> Path:
         hist = getattr(flow, "history", None) if not isinstance(flow, dict) \
             else flow.get("history")
         if vel is not None and result.image is not None and np.ndim(vel) == 4:
-            figs.append(("Velocity magnitude, vertical mid-plane",
-                         velocity_plot(result.image, np.asarray(vel), out / "velocity.png")))
+            k = getattr(flow, "k_m2", None) if not isinstance(flow, dict) else flow.get("k_m2")
+            figs.append(("Velocity magnitude on the vertical section (grains black)",
+                         velocity_plot(result.image, np.asarray(vel), out / "velocity.png",
+                                       k_m2=k)))
         else:
             missing.append("velocity slice: the flow result holds no velocity field")
         if hist is not None and len(hist):

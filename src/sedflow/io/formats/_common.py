@@ -52,9 +52,12 @@ def _atomic(path: Path):
 
     An error or interruption leaves any previous ``path`` intact and no partial file behind.
     """
+    from ..._h5 import _host
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
+    # host and PID: two nodes writing into a shared folder never collide (as atomic_h5)
+    tmp = path.with_name(f".{path.stem}.tmp-{_host()}-{os.getpid()}{path.suffix}")
     try:
         yield tmp
         os.replace(tmp, path)
