@@ -36,7 +36,8 @@ class FlowResult:
     when the run stopped (per direction, :mod:`sedflow.lbm.convergence`).  ``wall_scheme`` is
     ``"halfway"`` or ``"interpolated"``; ``links`` counts the boundary links, the interpolated
     ones and the fallbacks to halfway bounce-back (no second fluid node, no wall distance).
-    ``mirror`` says how mirrored axes were solved (``"half"``: between symmetry planes).
+    ``mirror`` says how mirrored axes were solved (``"half"``: between symmetry planes);
+    ``device`` where the steps ran (``"cpu"`` or ``"cuda: <GPU name>"``).
     """
 
     direction: str
@@ -69,6 +70,7 @@ class FlowResult:
     mirror: str = "doubled"
     links: dict = field(default_factory=dict)
     notes: str = ""  # set-up warnings (BGK far from its exact tau, a very thin image), "; "
+    device: str = "cpu"
     convergence_error: tuple = ()
     velocity: np.ndarray | None = field(default=None, repr=False)
     history: np.ndarray | None = field(default=None, repr=False)
@@ -84,7 +86,8 @@ class FlowResult:
                 ("percolates", "yes" if self.percolates else f"no: {self.reason}"),
                 ("pore nodes", f"{self.n_pore:,}"),
                 ("scheme", f"{self.collision} tau={self.tau:g}, walls {self.wall_scheme}, "
-                           f"{self.dtype}")]
+                           f"{self.dtype}"),
+                ("device", self.device)]
 
     def __repr__(self) -> str:
         return text_line("FlowResult", self._rows())

@@ -116,6 +116,7 @@ def permeability(
     return_velocity: bool = False,
     checkpoint=None,
     keep_checkpoint: bool = False,
+    device: str = "auto",
 ) -> FlowResult:
     """Darcy permeability of a voxel image by a D3Q19 lattice-Boltzmann Stokes-flow simulation.
 
@@ -189,6 +190,11 @@ def permeability(
         arguments it resumes to the same result as an uninterrupted run.  Removed when the run
         completes, unless ``keep_checkpoint`` (the pipeline removes it once the flow product is
         saved, so that a failure while saving does not lose a resumed run).
+    device : {"auto", "cpu", "cuda"}
+        Where the steps run. ``"cuda"``: the same kernels on a GPU (:mod:`sedflow.lbm.cuda`;
+        ``pip install 'sedflow[cuda]'``), refused with the reason where none is usable, and
+        refused when the device arrays exceed the GPU's free memory. ``"auto"`` (default):
+        CUDA when a GPU is usable, else the CPU. ``FlowResult.device`` says which ran.
 
     Returns
     -------
@@ -212,6 +218,9 @@ def permeability(
     _check_choice("collision", collision, _COLLISIONS)
     magic = _check_positive("magic", magic)
     _check_choice("dtype", dtype, _DTYPES)
+    from .cuda import resolve_device
+
+    device, device_name = resolve_device(device)
     tol = _check_positive("tol", tol)
     window = _check_positive("window", window, integer=True, above=1)
     if window % 2:
@@ -235,7 +244,6 @@ def permeability(
 
     nu = (tau - 0.5) / 3.0
     tau_minus = 0.5 + magic / (tau - 0.5) if collision == "trt" else tau
-    symmetric = tuple(b == "mirror" and mirror == "half" for b in bnd)
     factor = 2 ** sum(b == "mirror" and mirror == "doubled" for b in bnd)
     n_sample = a.size * factor
     porosity = float(a.mean()) if a.size else 0.0
@@ -257,6 +265,7 @@ def permeability(
         boundary=bnd,
         mirror=mirror,
         wall_scheme="halfway" if walls is None else "interpolated",
+        device="cpu" if device == "cpu" else f"cuda: {device_name}",
     )
 
     keep, perc, connected, reason = _percolation(a, axes, bnd)
@@ -274,24 +283,13 @@ def permeability(
             boundary_note="not run", **common,
         )
 
-    domain, note = sparse.prepare_domain(keep.astype(np.uint8), bnd, mirror)
+    sample = dict(n_sample=n_sample, nu=nu, tau=tau, tau_minus=tau_minus, dtype=dtype, tol=tol,
+                  window=window, max_steps=max_steps, progress=progress, device=device)
+    prob, nodes, shape, note, g, d_h = prepare_problem(keep, bnd, mirror, walls, a.shape, force,
+                                                       **sample)
     del keep
-    if domain.all():
-        raise ValueError(
-            "the domain has no grain voxel and every axis wraps: the permeability is unbounded; "
-            "use boundary='walls' on a transverse axis or a real porous image"
-        )
-    nodes = sparse.pore_nodes(domain)
-    n = len(nodes)
-    d_h = 4.0 * n / sparse.interface_faces(domain)
-    g = _body_force(domain, nu, force, symmetric)
-    aa = sparse.aa_addresses(domain, nodes, symmetric)
-    planes = sparse.plane_links(domain, nodes, symmetric)
-    shape = domain.shape
-    del domain
-    dwalls = domain_walls(walls, a.shape, bnd, shape, nodes, aa, dtype, planes)
-    prob = Problem(aa, n, n_sample, nu, tau, tau_minus, dtype, dwalls, tol, window, max_steps,
-                    progress, symmetric=symmetric)
+    n = prob.n
+    dwalls = prob.walls
     if initial_velocity is not None:
         prob.initial = _initial_start(initial_velocity, initial_k, voxel_size, g, nodes, shape,
                                       a.shape, bnd, axes[0], prob)
@@ -367,6 +365,40 @@ def permeability(
         velocity=velocity,
         **common,
     )
+
+
+def prepare_problem(keep, bnd, mirror, walls, image_shape, force, *, n_sample, nu, tau,
+                    tau_minus, dtype, tol, window, max_steps, progress, device="cpu"):
+    """The solver's domain and the :class:`~sedflow.lbm.stepping.Problem` of a pore mask.
+
+    ``keep`` is the image's percolating pore mask; returns ``(prob, nodes, domain shape,
+    boundary note, body force g, hydraulic diameter d_h)``. With ``device="cuda"`` the device
+    arrays are checked against the GPU's free memory first.
+    """
+    symmetric = tuple(b == "mirror" and mirror == "half" for b in bnd)
+    domain, note = sparse.prepare_domain(keep.astype(np.uint8), bnd, mirror)
+    if domain.all():
+        raise ValueError(
+            "the domain has no grain voxel and every axis wraps: the permeability is unbounded; "
+            "use boundary='walls' on a transverse axis or a real porous image"
+        )
+    nodes = sparse.pore_nodes(domain)
+    n = len(nodes)
+    d_h = 4.0 * n / sparse.interface_faces(domain)
+    g = _body_force(domain, nu, force, symmetric)
+    aa = sparse.aa_addresses(domain, nodes, symmetric)
+    planes = sparse.plane_links(domain, nodes, symmetric)
+    shape = domain.shape
+    del domain
+    dwalls = domain_walls(walls, image_shape, bnd, shape, nodes, aa, dtype, planes)
+    if device == "cuda":
+        from .cuda import check_gpu_memory, device_bytes
+
+        check_gpu_memory(device_bytes(n, dtype, aa.dtype.itemsize, dwalls.n_interpolated,
+                                      0 if planes is None else len(planes)))
+    prob = Problem(aa, n, n_sample, nu, tau, tau_minus, dtype, dwalls, tol, window, max_steps,
+                   progress, symmetric=symmetric, device=device)
+    return prob, nodes, shape, note, g, d_h
 
 
 def _check_walls(walls, shape, bnd) -> None:

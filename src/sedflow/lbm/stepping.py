@@ -21,7 +21,7 @@ from .initial import equilibrium_populations
 from .lattice import CS2, Q, W
 from .links import DomainWalls
 
-__all__ = ["Problem", "run_direction"]
+__all__ = ["Problem", "make_stepper", "run_direction"]
 
 #: test hook: called as ``hook(steps)`` after every completed step pair (None in production)
 _after_pair_hook = None
@@ -45,6 +45,7 @@ class Problem:
     progress: bool | None
     initial: np.ndarray | None = None  # (3, n) node velocities of the start (None: rest)
     symmetric: tuple = (False, False, False)  # axes solved as symmetry planes (mirror="half")
+    device: str = "cpu"  # "cpu" or "cuda" (resolved: lbm.cuda.resolve_device)
 
 
 
@@ -52,15 +53,13 @@ class Problem:
 class _Stepper:
     """The AA step pair and the window measurements of one force direction."""
 
-    def __init__(self, prob: Problem, fvec, ff, ax: int):
+    def __init__(self, prob: Problem, fvec, ff, ax: int, cst, km, shift: bool):
         self.p = prob
         self.ff = ff
-        self.cst, self.km = K.make_constants(1.0 / prob.tau, 1.0 / prob.tau_minus, fvec,
-                                                       prob.dtype)
+        self.cst, self.km = cst, km
         self.hf = 0.5 * np.asarray(fvec, dtype=np.float64)
         self.wargs = (prob.walls.kernel_tuple(ax),)
-        # sign-reversing symmetry planes fix the density level: no mass correction there
-        self.shift = bool(prob.walls.n_interpolated) and not prob.walls.reverses_sign(ax)
+        self.shift = shift
         self.w = W.astype(prob.dtype)
         self.pending_odd = False
 
@@ -82,6 +81,22 @@ class _Stepper:
         """Remove the total density deviation (natural layout; interpolated walls only)."""
         if self.shift:
             K.shift_mass(self.ff, self.p.n, self.w, mass / self.p.n, *self.wargs)
+
+    def populations(self) -> np.ndarray:
+        return self.ff
+
+
+def make_stepper(prob: Problem, fvec, ff, ax: int):
+    """The stepper of ``prob.device``: :class:`_Stepper` (CPU kernels) or
+    :class:`sedflow.lbm.cuda.CudaStepper` (the same scheme on the GPU)."""
+    cst, km = K.make_constants(1.0 / prob.tau, 1.0 / prob.tau_minus, fvec, prob.dtype)
+    # sign-reversing symmetry planes fix the density level: no mass correction there
+    shift = bool(prob.walls.n_interpolated) and not prob.walls.reverses_sign(ax)
+    if prob.device == "cuda":
+        from .cuda import CudaStepper
+
+        return CudaStepper(prob, fvec, ff, ax, cst, km, shift)
+    return _Stepper(prob, fvec, ff, ax, cst, km, shift)
 
 
 def _check_finite(s, steps):
@@ -137,7 +152,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
         else:
             ff = equilibrium_populations(prob.initial, prob.walls, ax, prob.dtype)
         steps, prev, tail, hist = 0, None, TailEstimate(tol=prob.tol), []
-    stp = _Stepper(prob, fvec, ff, ax)
+    stp = make_stepper(prob, fvec, ff, ax)
     keep = mirrored_mean_mask(prob.symmetric, ax)
     bar = None
     if show_progress(prob.progress):
@@ -182,7 +197,8 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
             stp.odd()
             steps += 2
         if checkpoint is not None:
-            state[name] = dict(f=ff, steps=steps, prev=prev if prev is not None else np.zeros(3),
+            state[name] = dict(f=stp.populations(), steps=steps,
+                               prev=prev if prev is not None else np.zeros(3),
                                has_prev=prev is not None, done=False, deltas=tail.as_array(),
                                hist=np.asarray(hist, np.float64).reshape(-1, 4))
             save_checkpoint(checkpoint, fp, state)
@@ -190,5 +206,5 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
     finally:
         if bar is not None:
             bar.close()
-    return dict(U=U, steps=steps, res=res, conv=conv, ma=ma, err=err, ff=ff,
+    return dict(U=U, steps=steps, res=res, conv=conv, ma=ma, err=err, ff=stp.populations(),
                 dt=time.perf_counter() - t0, hist=hist)

@@ -1,0 +1,273 @@
+"""CUDA kernels (numba.cuda) of the D3Q19 TRT solver: the scheme of :mod:`._kernels` on a GPU.
+
+Same storage and arithmetic as the CPU kernels (read their module docstring first): one flat
+population array of deviations ``h_q = f_q - w_q`` (``ff[q * n + i]``, structure of arrays),
+AA pattern in place, TRT with the linear (Stokes) equilibrium, Guo forcing, the same address
+table ``aa`` (18, n), the same sign-reversing symmetry-plane slots and central-linear
+interpolated walls, in the storage precision (float32 or float64).
+
+Mapping onto the GPU: one thread per pore node, ``B`` (= the CPU block, 128) threads per
+CUDA block. A thread copies its node's 19 populations into its own column ``j`` of a
+shared-memory tile ``s[q * B + j]`` (coalesced loads: consecutive threads, consecutive nodes),
+applies the plane signs and the wall corrections there, collides and writes back. Every thread
+touches only its own column, so no barrier is needed in the step kernels.
+
+Per-node link lists. The CPU kernels walk the wall links of a block in table order; every link
+reads and writes slots of its own node only (``wa = q B + j``, ``wb = opp(q) B + j``), so the
+order matters only among the links of one node. Here the links are regrouped by node (a CSR
+``ptr[i] .. ptr[i + 1]``, stable in table order: :func:`sedflow.lbm.cuda.node_lists`) with
+their population ``q`` (uint8) and coefficient ``kappa`` as separate arrays (structure of
+arrays), and each thread walks its own: the same operations, in the same order, per node.
+
+The reductions of the convergence check (sum of u, max |u|^2, total density deviation) run on
+the device in float64 (block partial sums, then one block that sums the partials in a fixed
+order): five numbers cross the bus per measurement.
+
+The kernels are built per storage dtype by :func:`build` (a shared array needs its dtype at
+compile time) and run unchanged under Numba's CUDA simulator (``NUMBA_ENABLE_CUDASIM=1``),
+where the tests compare them with the CPU kernels.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from numba import cuda, float32, float64  # module globals: the simulator swaps ``cuda`` there
+
+from ._kernels import B
+
+__all__ = ["B", "build"]
+
+#: threads of the block that sums the block partials (power of two)
+FINISH_THREADS = 128
+
+
+@functools.lru_cache(maxsize=2)
+def build(dtype_name: str) -> dict:
+    """Compile (lazily, on first launch) the kernels for ``"float32"`` or ``"float64"``.
+
+    Returns a dict of kernels: ``even``, ``odd``, ``stats``, ``finish``, ``shift`` (the
+    velocity field is computed on the host from the populations copied back once).
+    """
+    T = float32 if dtype_name == "float32" else float64
+    NB = B
+    NQ = 19
+
+    @cuda.jit(device=True, inline=True)
+    def opp(q):
+        return q + 1 if q % 2 == 1 else q - 1
+
+    @cuda.jit(device=True, inline=True)
+    def negate(s, j, i, ptr, lq):
+        for t in range(ptr[i], ptr[i + 1]):
+            o = int(lq[t]) * NB + j
+            s[o] = -s[o]
+
+    @cuda.jit(device=True, inline=True)
+    def walls_pre(s, j, i, ptr, lq, lk):
+        # incoming wall population f_q = P + kappa f_d (see _kernels._walls_pre)
+        for t in range(ptr[i], ptr[i + 1]):
+            q = int(lq[t])
+            s[q * NB + j] += lk[t] * s[opp(q) * NB + j]
+
+    @cuda.jit(device=True, inline=True)
+    def walls_post(s, j, i, ptr, lq, lk):
+        # P = ft_d - kappa ft_q into the bounce-back slot (tile AA-swapped, _kernels._walls_post)
+        for t in range(ptr[i], ptr[i + 1]):
+            q = int(lq[t])
+            s[q * NB + j] -= lk[t] * s[opp(q) * NB + j]
+
+    @cuda.jit(device=True, inline=True)
+    def pair(s, j, a, b, hp, hm, aw, mw, u, k):
+        # TRT on the opposite pair (a, b = a + 1), stored AA-swapped (_kernels._collide_block)
+        ha = s[a * NB + j]
+        hb = s[b * NB + j]
+        pp = hp * (ha + hb) - aw
+        mm = hm * (ha - hb) - mw * u - k
+        s[a * NB + j] = hb - pp + mm
+        s[b * NB + j] = ha - pp - mm
+
+    @cuda.jit(device=True, inline=True)
+    def collide(s, j, cst, km):
+        hp, hm, op = cst[0], cst[1], cst[2]
+        m1, m2, wp0, wp1, wp2 = cst[6], cst[7], cst[8], cst[9], cst[10]
+        drho = s[j]
+        for q in range(1, NQ):
+            drho += s[q * NB + j]
+        h = s
+        ux = (h[1 * NB + j] + h[7 * NB + j] + h[9 * NB + j] + h[11 * NB + j] + h[13 * NB + j]) \
+            - (h[2 * NB + j] + h[8 * NB + j] + h[10 * NB + j] + h[12 * NB + j]
+               + h[14 * NB + j]) + cst[3]
+        uy = (h[3 * NB + j] + h[7 * NB + j] + h[10 * NB + j] + h[15 * NB + j] + h[17 * NB + j]) \
+            - (h[4 * NB + j] + h[8 * NB + j] + h[9 * NB + j] + h[16 * NB + j]
+               + h[18 * NB + j]) + cst[4]
+        uz = (h[5 * NB + j] + h[11 * NB + j] + h[14 * NB + j] + h[15 * NB + j] + h[18 * NB + j]) \
+            - (h[6 * NB + j] + h[12 * NB + j] + h[13 * NB + j] + h[16 * NB + j]
+               + h[17 * NB + j]) + cst[5]
+        a1 = wp1 * drho
+        a2 = wp2 * drho
+        s[j] = s[j] - op * s[j] + wp0 * drho
+        pair(s, j, 1, 2, hp, hm, a1, m1, ux, km[1])
+        pair(s, j, 3, 4, hp, hm, a1, m1, uy, km[3])
+        pair(s, j, 5, 6, hp, hm, a1, m1, uz, km[5])
+        pair(s, j, 7, 8, hp, hm, a2, m2, ux + uy, km[7])
+        pair(s, j, 9, 10, hp, hm, a2, m2, ux - uy, km[9])
+        pair(s, j, 11, 12, hp, hm, a2, m2, ux + uz, km[11])
+        pair(s, j, 13, 14, hp, hm, a2, m2, ux - uz, km[13])
+        pair(s, j, 15, 16, hp, hm, a2, m2, uy + uz, km[15])
+        pair(s, j, 17, 18, hp, hm, a2, m2, uy - uz, km[17])
+
+    @cuda.jit
+    def even(ff, n, cst, km, wptr, wq, wk, optr, oq):
+        """AA even step: own slots in, collide, post-collision opp(q) into slot q."""
+        s = cuda.shared.array(NQ * NB, T)
+        j = cuda.threadIdx.x
+        i = cuda.blockIdx.x * NB + j
+        if i < n:
+            for q in range(NQ):
+                s[q * NB + j] = ff[q * n + i]
+            negate(s, j, i, optr, oq)
+            walls_pre(s, j, i, wptr, wq, wk)
+            collide(s, j, cst, km)
+            walls_post(s, j, i, wptr, wq, wk)
+            for q in range(NQ):
+                ff[q * n + i] = s[q * NB + j]
+
+    @cuda.jit
+    def odd(ff, aa, n, cst, km, wptr, wq, wk, rptr, rq):
+        """AA odd step: gather through aa, collide, scatter back to the same addresses."""
+        s = cuda.shared.array(NQ * NB, T)
+        j = cuda.threadIdx.x
+        i = cuda.blockIdx.x * NB + j
+        if i < n:
+            s[j] = ff[i]
+            for q in range(1, NQ):
+                s[q * NB + j] = ff[aa[q - 1, i]]
+            negate(s, j, i, rptr, rq)
+            walls_pre(s, j, i, wptr, wq, wk)
+            collide(s, j, cst, km)
+            walls_post(s, j, i, wptr, wq, wk)
+            ff[i] = s[j]
+            for q in range(1, NQ):
+                ff[aa[q - 1, i]] = s[q * NB + j]
+
+    @cuda.jit(device=True, inline=True)
+    def moments(s, j, hf):
+        rho = 0.0
+        for q in range(NQ):
+            rho += s[q * NB + j]
+        h = s
+        ux = (h[1 * NB + j] + h[7 * NB + j] + h[9 * NB + j] + h[11 * NB + j] + h[13 * NB + j]) \
+            - (h[2 * NB + j] + h[8 * NB + j] + h[10 * NB + j] + h[12 * NB + j]
+               + h[14 * NB + j]) + hf[0]
+        uy = (h[3 * NB + j] + h[7 * NB + j] + h[10 * NB + j] + h[15 * NB + j] + h[17 * NB + j]) \
+            - (h[4 * NB + j] + h[8 * NB + j] + h[9 * NB + j] + h[16 * NB + j]
+               + h[18 * NB + j]) + hf[1]
+        uz = (h[5 * NB + j] + h[11 * NB + j] + h[14 * NB + j] + h[15 * NB + j] + h[18 * NB + j]) \
+            - (h[6 * NB + j] + h[12 * NB + j] + h[13 * NB + j] + h[16 * NB + j]
+               + h[17 * NB + j]) + hf[2]
+        return rho, ux, uy, uz
+
+    @cuda.jit
+    def stats(ff, aa, n, hf, swapped, wptr, wq, wk, sptr, sq, part):
+        """Block partials (sum u (3), max |u|^2, sum rho) of the current state into part[b].
+
+        ``swapped``: after an even step (incoming populations through aa, plane signs of the
+        readers ``sptr/sq``); else the natural layout (plane signs of the owners)."""
+        s = cuda.shared.array(NQ * NB, float64)
+        red = cuda.shared.array(5 * NB, float64)
+        j = cuda.threadIdx.x
+        i = cuda.blockIdx.x * NB + j
+        for k in range(5):
+            red[k * NB + j] = 0.0
+        if i < n:
+            if swapped:
+                s[j] = ff[i]
+                for q in range(1, NQ):
+                    s[q * NB + j] = ff[aa[q - 1, i]]
+            else:
+                for q in range(NQ):
+                    s[q * NB + j] = ff[q * n + i]
+            negate(s, j, i, sptr, sq)
+            walls_pre(s, j, i, wptr, wq, wk)
+            rho, ux, uy, uz = moments(s, j, hf)
+            red[j] = ux
+            red[NB + j] = uy
+            red[2 * NB + j] = uz
+            red[3 * NB + j] = ux * ux + uy * uy + uz * uz
+            red[4 * NB + j] = rho
+        cuda.syncthreads()
+        half = NB // 2
+        while half > 0:
+            if j < half:
+                for k in (0, 1, 2, 4):
+                    red[k * NB + j] += red[k * NB + j + half]
+                b = red[3 * NB + j + half]
+                if not b <= red[3 * NB + j]:  # also carries a NaN
+                    red[3 * NB + j] = b
+            cuda.syncthreads()
+            half //= 2
+        if j == 0:
+            for k in range(5):
+                part[cuda.blockIdx.x, k] = red[k * NB]
+
+    @cuda.jit
+    def finish(part, nparts, out):
+        """One block: the partials summed in a fixed order (independent of scheduling)."""
+        red = cuda.shared.array(5 * FINISH_THREADS, float64)
+        j = cuda.threadIdx.x
+        acc0 = 0.0
+        acc1 = 0.0
+        acc2 = 0.0
+        acc3 = 0.0
+        acc4 = 0.0
+        for b in range(j, nparts, FINISH_THREADS):
+            acc0 += part[b, 0]
+            acc1 += part[b, 1]
+            acc2 += part[b, 2]
+            if not part[b, 3] <= acc3:
+                acc3 = part[b, 3]
+            acc4 += part[b, 4]
+        red[j] = acc0
+        red[FINISH_THREADS + j] = acc1
+        red[2 * FINISH_THREADS + j] = acc2
+        red[3 * FINISH_THREADS + j] = acc3
+        red[4 * FINISH_THREADS + j] = acc4
+        cuda.syncthreads()
+        half = FINISH_THREADS // 2
+        while half > 0:
+            if j < half:
+                for k in (0, 1, 2, 4):
+                    red[k * FINISH_THREADS + j] += red[k * FINISH_THREADS + j + half]
+                b = red[3 * FINISH_THREADS + j + half]
+                if not b <= red[3 * FINISH_THREADS + j]:
+                    red[3 * FINISH_THREADS + j] = b
+            cuda.syncthreads()
+            half //= 2
+        if j == 0:
+            for k in range(5):
+                out[k] = red[k * FINISH_THREADS]
+
+    @cuda.jit
+    def shift(ff, n, w, s, wptr, wq, wk):
+        """Uniform density shift by ``s w_q`` (natural layout; _kernels.shift_mass)."""
+        j = cuda.threadIdx.x
+        i = cuda.blockIdx.x * NB + j
+        if i < n:
+            for q in range(NQ):
+                ff[q * n + i] -= w[q] * s
+            for t in range(wptr[i], wptr[i + 1]):
+                q = int(wq[t])
+                ff[q * n + i] += w[q] * s * wk[t]
+
+    return {"even": even, "odd": odd, "stats": stats, "finish": finish, "shift": shift}
+
+
+def n_blocks(n: int) -> int:
+    """CUDA blocks of ``B`` threads for ``n`` nodes."""
+    return max(1, (int(n) + B - 1) // B)
+
+
+def host_dtype(dtype_name: str):
+    return np.float32 if dtype_name == "float32" else np.float64

@@ -1,0 +1,192 @@
+"""GPU driver of the flow solver: device choice, device arrays and the CUDA step pair.
+
+``permeability(..., device="cuda")`` runs the step loop of :mod:`.stepping` with
+:class:`CudaStepper` instead of the CPU stepper: the populations stay on the GPU during
+stepping; each convergence check copies five numbers back; the populations come back once at
+the end (velocity field) or on an interrupt (checkpoint). The kernels are
+:mod:`._cuda_kernels` (numba.cuda; ``pip install 'sedflow[cuda]'`` for a GPU, nothing extra for
+Numba's CUDA simulator).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ._kernels import B
+from .lattice import W
+
+__all__ = ["DEVICES", "cuda_status", "resolve_device", "device_bytes", "check_gpu_memory",
+           "node_lists", "CudaStepper"]
+
+DEVICES = ("auto", "cpu", "cuda")
+
+
+@functools.lru_cache(maxsize=1)
+def cuda_status() -> tuple[bool, str]:
+    """``(usable, what)``: whether ``device="cuda"`` can run here, and on what (or why not).
+
+    The simulator (``NUMBA_ENABLE_CUDASIM=1``) counts as usable, for tests; ``device="auto"``
+    never picks it (:func:`resolve_device`). Probed once per process."""
+    try:
+        from numba import config, cuda
+    except Exception as err:  # pragma: no cover - numba without its CUDA target
+        return False, f"numba.cuda cannot be imported ({err}); pip install 'sedflow[cuda]'"
+    if config.ENABLE_CUDASIM:
+        return True, "Numba CUDA simulator (NUMBA_ENABLE_CUDASIM=1)"
+    try:
+        if not cuda.is_available():
+            return False, "no usable CUDA GPU or driver (numba.cuda.is_available() is False)"
+        dev = cuda.get_current_device()
+        name = dev.name.decode() if isinstance(dev.name, bytes) else str(dev.name)
+        return True, f"{name} (compute capability {dev.compute_capability[0]}." \
+                     f"{dev.compute_capability[1]})"
+    except Exception as err:  # pragma: no cover - driver present but unusable
+        return False, f"CUDA is not usable ({type(err).__name__}: {err})"
+
+
+def resolve_device(device: str) -> tuple[str, str]:
+    """``("cpu" | "cuda", what)`` for a requested ``device`` (one of :data:`DEVICES`).
+
+    ``auto``: CUDA when a real GPU is usable (not the simulator), else the CPU. ``cuda`` where
+    none is usable is an error naming the reason."""
+    if device not in DEVICES:
+        raise ValueError(f"device={device!r} is not one of {', '.join(map(repr, DEVICES))}")
+    if device == "cpu":
+        return "cpu", "CPU"
+    from numba import config
+
+    ok, what = cuda_status()
+    if device == "auto":
+        if ok and not config.ENABLE_CUDASIM:
+            return "cuda", what
+        return "cpu", "CPU"
+    if not ok:
+        raise ValueError(f"device='cuda': {what}; use device='cpu' or 'auto'")
+    return "cuda", what
+
+
+def node_lists(ptr: np.ndarray, offsets: np.ndarray, n: int, *values) -> tuple:
+    """Regroup per-block link offsets (``q B + j`` of block ``b``, :mod:`._kernels`) by node.
+
+    Returns ``(node_ptr (n + 1,) int64, q (L,) uint8, *values reordered)``: the links of node
+    ``i`` are ``node_ptr[i] .. node_ptr[i + 1]``, in their table order (a stable sort), so a
+    thread that walks its node's list does what the CPU block loop does for that node.
+    """
+    ptr = np.asarray(ptr, np.int64)
+    off = np.asarray(offsets, np.int64)
+    block = np.repeat(np.arange(len(ptr) - 1, dtype=np.int64), np.diff(ptr))
+    node = block * B + off % B
+    order = np.argsort(node, kind="stable")
+    node_ptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(node, minlength=n)[:n], out=node_ptr[1:])
+    return (node_ptr, (off // B)[order].astype(np.uint8),
+            *(np.asarray(v)[order] for v in values))
+
+
+def device_bytes(n: int, dtype: str, aa_itemsize: int, n_links: int, n_planes: int) -> int:
+    """GPU memory of a run [bytes]: populations, address table, per-node link lists."""
+    item = np.dtype(dtype).itemsize
+    return int(19 * n * item + 18 * n * aa_itemsize + 3 * 8 * (n + 1)
+               + n_links * (1 + item) + 2 * n_planes + (n // B + 1) * 5 * 8)
+
+
+def check_gpu_memory(need: int) -> None:
+    """Refuse a run whose device arrays exceed the GPU's free memory (numbers in the message)."""
+    from numba import config, cuda
+
+    if config.ENABLE_CUDASIM:
+        return
+    free, total = cuda.current_context().get_memory_info()
+    if need > 0.95 * free:
+        raise MemoryError(f"the flow needs ~{need / 2**30:.2f} GiB on the GPU, which has "
+                          f"{free / 2**30:.2f} GiB free of {total / 2**30:.2f} GiB; use "
+                          "device='cpu', float32 or a smaller image")
+
+
+class _DeviceTables:
+    """Device copies of what does not change between force directions (aa, wall lists)."""
+
+    def __init__(self, prob):
+        from numba import cuda
+
+        n = prob.n
+        w = prob.walls.kernel_tuple(None)
+        wp, wq, wk = node_lists(w[0], w[1], n, w[3])
+        self.aa = cuda.to_device(np.ascontiguousarray(prob.aa))
+        self.walls = (cuda.to_device(wp), cuda.to_device(wq),
+                      cuda.to_device(np.ascontiguousarray(wk, dtype=prob.dtype)))
+        self.planes = {}
+
+    def planes_for(self, prob, ax: int) -> tuple:
+        """(own ptr, own q, read ptr, read q) device arrays of the sign-reversing plane slots."""
+        if ax not in self.planes:
+            from numba import cuda
+
+            t = prob.walls.kernel_tuple(ax)
+            own = node_lists(t[4], t[5], prob.n)
+            read = node_lists(t[6], t[7], prob.n)
+            self.planes[ax] = tuple(cuda.to_device(a) for a in (*own, *read))
+        return self.planes[ax]
+
+
+class CudaStepper:
+    """The AA step pair and the window measurements of one force direction, on the GPU.
+
+    Same interface as the CPU stepper of :mod:`.stepping` (``even``, ``odd``, ``stats``,
+    ``correct_mass``, ``pending_odd``) plus :meth:`populations` (host copy)."""
+
+    def __init__(self, prob, fvec, ff, ax: int, cst, km, shift: bool):
+        from numba import cuda
+
+        from ._cuda_kernels import build, n_blocks
+
+        self.p = prob
+        self.k = build(prob.dtype)
+        self.grid = n_blocks(prob.n)
+        if getattr(prob, "_device_tables", None) is None:
+            prob._device_tables = _DeviceTables(prob)
+        tables = prob._device_tables
+        self.aa = tables.aa
+        self.walls = tables.walls
+        self.own = tables.planes_for(prob, ax)[:2]
+        self.read = tables.planes_for(prob, ax)[2:]
+        self.cst = cuda.to_device(np.asarray(cst))
+        self.km = cuda.to_device(np.asarray(km))
+        self.hf = cuda.to_device(0.5 * np.asarray(fvec, dtype=np.float64))
+        self.w = cuda.to_device(W.astype(prob.dtype))
+        self.ff = cuda.to_device(np.ascontiguousarray(ff))
+        self.part = cuda.device_array((self.grid, 5), np.float64)
+        self.out = cuda.device_array(5, np.float64)
+        self.shift = shift
+        self.pending_odd = False
+
+    def even(self):
+        self.k["even"][self.grid, B](self.ff, self.p.n, self.cst, self.km, *self.walls,
+                                     *self.own)
+        self.pending_odd = True
+
+    def odd(self):
+        self.k["odd"][self.grid, B](self.ff, self.aa, self.p.n, self.cst, self.km, *self.walls,
+                                    *self.read)
+        self.pending_odd = False
+
+    def stats(self, swapped: bool) -> np.ndarray:
+        """(sum u (3), max |u|^2, total density deviation): reduced on the device."""
+        from ._cuda_kernels import FINISH_THREADS
+
+        signs = self.read if swapped else self.own
+        self.k["stats"][self.grid, B](self.ff, self.aa, self.p.n, self.hf, bool(swapped),
+                                      *self.walls, *signs, self.part)
+        self.k["finish"][1, FINISH_THREADS](self.part, self.grid, self.out)
+        return self.out.copy_to_host()
+
+    def correct_mass(self, mass: float) -> None:
+        if self.shift:
+            self.k["shift"][self.grid, B](self.ff, self.p.n, self.w, float(mass / self.p.n),
+                                          *self.walls)
+
+    def populations(self) -> np.ndarray:
+        """The populations on the host (natural layout after an odd step)."""
+        return self.ff.copy_to_host()
