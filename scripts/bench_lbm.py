@@ -1,6 +1,7 @@
 """Benchmark of the sedflow D3Q19 kernels against the machine's memory bandwidth.
 
 Usage: python scripts/bench_lbm.py [--size 256] [--reps 5] [--steps 10] [--threads 1 2]
+       python scripts/bench_lbm.py --device cuda [--size 256 512] [--steps 40]
 
 Measures, in one run: a STREAM-like triad in Numba (same thread counts), then the MLUPS of the AA
 step pair of the solver on a random overlapping-sphere image (porosity ~0.4), float32 and float64,
@@ -9,6 +10,11 @@ compulsory traffic: populations read + written every step, plus the 32-bit addre
 odd steps.  Each precision is timed with halfway bounce-back and with interpolated walls on
 every boundary link (central linear interpolation; wall fractions drawn at random, the cost does
 not depend on their values), side by side in the same run.
+
+``--device cuda``: the same on the GPU (lbm/_cuda_kernels.py). The reference is the GPU's
+device-to-device copy bandwidth (cudaMemcpy of 1 GiB, read + write counted), measured in the
+same run; each size and precision prints MLUPS of the step pair, bytes per update and the
+percentage of the copy-bandwidth limit, timed with CUDA events after a warm-up (JIT excluded).
 """
 
 from __future__ import annotations
@@ -90,14 +96,103 @@ def bench_lbm(aa, n, dtype, steps, reps, walls):
     return steps * n / statistics.median(times) / 1e6
 
 
+def copy_bandwidth(nbytes: int, reps: int) -> float:
+    """Best device-to-device copy bandwidth of the GPU [GB/s] (bytes read + written)."""
+    from numba import cuda
+
+    a = cuda.device_array(nbytes // 4, np.float32)
+    b = cuda.device_array(nbytes // 4, np.float32)
+    b.copy_to_device(a)
+    best = float("inf")
+    for _ in range(reps):
+        start, stop = cuda.event(), cuda.event()
+        start.record()
+        b.copy_to_device(a)
+        stop.record()
+        stop.synchronize()
+        best = min(best, start.elapsed_time(stop) / 1e3)
+    return 2 * nbytes / best / 1e9 if best > 0 else float("nan")  # simulator: no clock
+
+
+def bench_cuda(aa, n, dtype, steps, reps, walls) -> float:
+    """MLUPS of the CUDA step pair (CUDA events, median of ``reps``)."""
+    from types import SimpleNamespace
+
+    from numba import cuda
+
+    from sedflow.lbm.cuda import CudaStepper
+
+    prob = SimpleNamespace(n=n, aa=aa, walls=walls, dtype=dtype, _device_tables=None)
+    cst, km = K.make_constants(1.0, 1.0 / 0.875, (0.0, 0.0, 1e-6), dtype)
+    stp = CudaStepper(prob, (0.0, 0.0, 1e-6), np.zeros(19 * n, dtype), 2, cst, km, False)
+    stp.even()  # warm-up / JIT
+    stp.odd()
+    cuda.synchronize()
+    times = []
+    for _ in range(reps):
+        start, stop = cuda.event(), cuda.event()
+        start.record()
+        for _ in range(steps // 2):
+            stp.even()
+            stp.odd()
+        stop.record()
+        stop.synchronize()
+        times.append(start.elapsed_time(stop) / 1e3)
+    del stp
+    prob._device_tables = None
+    med = statistics.median(times)
+    return steps * n / med / 1e6 if med > 0 else float("nan")
+
+
+def main_cuda(args) -> None:
+    from sedflow.lbm.cuda import cuda_status
+
+    ok, what = cuda_status()
+    print(f"device: {what}")
+    if not ok:
+        raise SystemExit("no usable CUDA device")
+    bw = copy_bandwidth(1 << 30, max(3, args.reps))
+    print(f"device-to-device copy: {bw:.0f} GB/s (reference)")
+    for size in args.size:
+        t = time.perf_counter()
+        img = porous_image(size, args.porosity, 8.0, seed=1)
+        nodes = sparse.pore_nodes(img)
+        n = len(nodes)
+        aa = sparse.aa_addresses(img, nodes)
+        print(f"image {size}^3, porosity {n / img.size:.3f}, {n} pore nodes, address table "
+              f"{aa.dtype} (built in {time.perf_counter() - t:.1f} s)")
+        for dtype in ("float32", "float64"):
+            item = np.dtype(dtype).itemsize
+            bpu = 2 * 19 * item + 18 * aa.dtype.itemsize / 2
+            limit = bw * 1e9 / bpu / 1e6
+            cases = [("halfway", domain_walls(None, img.shape, ("periodic",) * 3, img.shape,
+                                              nodes, aa, dtype))]
+            if not args.no_walls:
+                cases.append(("interpolated", image_walls(img, nodes, aa, dtype)))
+            for label, wl in cases:
+                mlups = bench_cuda(aa, n, dtype, args.steps, args.reps, wl)
+                print(f"  {dtype} {label:>12}: {mlups:8.0f} MLUPS, {bpu:.0f} B per update, "
+                      f"copy-bandwidth limit {limit:.0f} MLUPS, achieved "
+                      f"{100 * mlups / limit:.0f}%", flush=True)
+        del img, nodes, aa
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--size", type=int, default=256)
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("--no-walls", action="store_true",
+                   help="cuda: halfway walls only (skips building the interpolated links)")
+    p.add_argument("--size", type=int, nargs="+", default=None,
+                   help="image edge(s) (default 256 on the CPU, 256 512 on the GPU)")
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--porosity", type=float, default=0.4)
     args = p.parse_args(argv)
+    if args.device == "cuda":
+        args.size = args.size or [256, 512]
+        return main_cuda(args)
+    args.size = (args.size or [256])[0]
 
     print(f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads available")
     t = time.perf_counter()

@@ -44,6 +44,8 @@ def _print_summary(res) -> None:
         if "links_n_boundary_links" in f:
             rows.append(("wall scheme", f"{f.get('wall_scheme')}: {f['links_n_fallback_links']}"
                                         f" of {f['links_n_boundary_links']} links halfway"))
+        if f.get("device"):
+            rows.append(("flow device", str(f["device"])))
         if not f.get("percolates", True):
             rows.append(("percolates", f"no: {f.get('reason')}"))
         if f.get("notes"):

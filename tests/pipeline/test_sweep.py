@@ -270,3 +270,29 @@ def test_example_studies_validate():
     assert sizes["fractal_n"] == (6, 4)
     assert sizes["inflation"] == (4, 4)
     assert sizes["tiny"] == (2, 2)
+
+
+def test_one_realisation_per_gpu(monkeypatch):
+    """With GPUs, a worker whose flow may run on CUDA binds GPU (worker index mod count) and
+    the local cluster has one worker per GPU; CPU-only flows and machines bind nothing."""
+    from types import SimpleNamespace
+
+    import distributed
+
+    from sedflow.lbm import cuda as lc
+    from sedflow.pipeline.study import execute as ex
+
+    chosen = []
+    monkeypatch.setattr(lc, "gpu_count", lambda: 2)
+    monkeypatch.setattr(lc, "select_gpu", lambda i: chosen.append(i) or f"GPU {i}")
+    monkeypatch.setattr(distributed, "get_worker", lambda: SimpleNamespace(name=3))
+    flow = SimpleNamespace(flow=SimpleNamespace(device="auto"))
+    assert ex._bind_gpu(flow) == "GPU 1" and chosen == [1]
+    assert ex._bind_gpu(SimpleNamespace(flow=SimpleNamespace(device="cpu"))) is None
+    assert ex._bind_gpu(SimpleNamespace(flow=None)) is None
+    study = SimpleNamespace(realisations=[SimpleNamespace(config={"flow": {"tol": 1e-4}})])
+    assert ex._study_uses_gpus(study) == 2
+    study_cpu = SimpleNamespace(realisations=[SimpleNamespace(config={"flow": {"device": "cpu"}})])
+    assert ex._study_uses_gpus(study_cpu) == 0
+    monkeypatch.setattr(lc, "gpu_count", lambda: 0)
+    assert ex._bind_gpu(flow) is None

@@ -17,8 +17,8 @@ import numpy as np
 from ._kernels import B
 from .lattice import W
 
-__all__ = ["DEVICES", "cuda_status", "resolve_device", "device_bytes", "check_gpu_memory",
-           "node_lists", "CudaStepper"]
+__all__ = ["DEVICES", "cuda_status", "resolve_device", "gpu_count", "select_gpu",
+           "device_bytes", "check_gpu_memory", "node_lists", "CudaStepper"]
 
 DEVICES = ("auto", "cpu", "cuda")
 
@@ -65,6 +65,28 @@ def resolve_device(device: str) -> tuple[str, str]:
     if not ok:
         raise ValueError(f"device='cuda': {what}; use device='cpu' or 'auto'")
     return "cuda", what
+
+
+def gpu_count() -> int:
+    """Real CUDA GPUs visible to this process (0 without one, and under the simulator)."""
+    from numba import config
+
+    ok, _ = cuda_status()
+    if not ok or config.ENABLE_CUDASIM:
+        return 0
+    from numba import cuda
+
+    return len(cuda.gpus)
+
+
+def select_gpu(index: int) -> str:
+    """Make GPU ``index`` the current device of this process (one worker per GPU in a
+    study); returns its name."""
+    from numba import cuda
+
+    dev = cuda.select_device(int(index))
+    name = dev.name.decode() if isinstance(dev.name, bytes) else str(dev.name)
+    return f"GPU {int(index)}: {name}"
 
 
 def node_lists(ptr: np.ndarray, offsets: np.ndarray, n: int, *values) -> tuple:

@@ -223,6 +223,7 @@ class FlowConfig(_Section):
     max_relative_uncertainty: Positive = 0.05
     mirror: Literal["half", "doubled"] = "half"
     ladder_start: Literal["base", "rest"] = "base"
+    device: Literal["auto", "cpu", "cuda"] = "auto"  # auto: a CUDA GPU when usable
 
     @model_validator(mode="after")
     def _ladder(self):

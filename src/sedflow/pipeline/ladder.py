@@ -25,7 +25,8 @@ def flow_kwargs(f, image, walls, checkpoint) -> dict:
     return dict(direction=f.direction, tau=f.tau, collision=f.collision, dtype=f.dtype,
                 tol=f.tol, window=f.window, max_steps=f.max_steps, boundary=boundary,
                 progress=f.progress, checkpoint=checkpoint, keep_checkpoint=True,
-                mirror=f.mirror, walls=walls if f.wall_scheme == "interpolated" else None)
+                mirror=f.mirror, walls=walls if f.wall_scheme == "interpolated" else None,
+                device=f.device)
 
 
 def rung_image(grains, base, base_vpr, vpr):

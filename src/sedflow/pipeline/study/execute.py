@@ -8,6 +8,7 @@ import json
 import math
 import os
 import time
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +52,7 @@ def realise(task: dict) -> dict:
         from ..run import run
 
         cfg = parse_config(task["config"], row.get("name", "<realisation>"))
+        row["gpu"] = _bind_gpu(cfg)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             res = run(cfg, out_dir=task["out_dir"], until=task["until"])
@@ -179,6 +181,37 @@ class StudyResult:
     n_failed: int
     files: dict
     dashboard: str | None = None
+
+
+def _bind_gpu(cfg) -> str | None:
+    """One realisation per GPU: a worker whose flow may run on CUDA takes GPU (worker index
+    mod GPU count); the local cluster has one worker per GPU (:func:`local_cluster`)."""
+    if cfg.flow is None or cfg.flow.device == "cpu":
+        return None
+    from ...lbm.cuda import gpu_count, select_gpu
+
+    n = gpu_count()
+    if n == 0:
+        return None
+    try:
+        from distributed import get_worker
+
+        name = get_worker().name
+    except (ImportError, ValueError):  # not in a Dask worker
+        return None
+    index = int(name) if str(name).isdigit() else zlib.crc32(str(name).encode())
+    return select_gpu(index % n)
+
+
+def _study_uses_gpus(study) -> int:
+    """GPUs to give one worker each (0 when every flow runs on the CPU or none is here)."""
+    devices = {((r.config or {}).get("flow") or {}).get("device", "auto")
+               for r in study.realisations}
+    if devices <= {"cpu"}:
+        return 0
+    from ...lbm.cuda import gpu_count
+
+    return gpu_count()
 
 
 def cores() -> int:
@@ -315,7 +348,11 @@ def _compute(study, study_dir, pending, rows, client, scheduler, workers, numba_
         if scheduler is not None:
             own_client = client = Client(scheduler)
         else:
-            own_cluster = local_cluster(workers, numba_threads, dashboard_address)
+            n_gpus = _study_uses_gpus(study) if workers is None else 0
+            if n_gpus:
+                log(f"one worker per GPU: {n_gpus} worker(s)")
+            own_cluster = local_cluster(workers or (n_gpus or None), numba_threads,
+                                        dashboard_address)
             own_client = client = Client(own_cluster)
     futures = {}
     bar = None
