@@ -66,6 +66,11 @@ flow:                    # stage 3: D3Q19 lattice-Boltzmann permeability
                          # k(h) = k_inf + A h^p is fitted to report k_inf +- uncertainty
   extrapolation_order: 2.0     # p of the main fit (a free-p fit and a drop-coarsest fit check it)
   max_relative_uncertainty: 0.05 # refuse (k_inf = NaN, reason given) above this
+  mirror: half           # half: a mirrored axis solved between symmetry planes (exact, half the
+                         # work) | doubled: the image and its mirror copy stored
+  ladder_start: base     # base: the other rungs start from the base image's solution | rest
+  device: auto           # auto: a CUDA GPU when usable (pip install -e ".[cuda]"), else the
+                         # CPU | cpu | cuda (refused with the reason where no GPU is usable)
 
 output:
   dir: runs/{name}       # run folder; each stage's product is cached there by content hash

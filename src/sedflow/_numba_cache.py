@@ -27,6 +27,7 @@ KERNEL_MODULES = (
     "deposition/_metrics.py",
     "deposition/_settle.py",
     "deposition/octree.py",
+    "grains/_pore_kernels.py",
     "grains/_surface_kernels.py",
     "grains/_voxel_kernels.py",
     "grains/_wall_kernels.py",

@@ -46,3 +46,59 @@ def test_distribution_is_pore_volume_weighted():
     assert p["d10_m"] == pytest.approx(4e-4) and p["d50_m"] == pytest.approx(8e-4)
     assert p["mean_diameter_m"] == pytest.approx((8 * 8e-4 + 4 * 4e-4) / 12)
     assert sum(p["volume_fraction"]) == pytest.approx(1.0)
+
+
+def _sweep_reference(alpha, periodic, n_radii=24):
+    """The plain algorithm: for every grid radius r, the voxels closer than r to a voxel with
+    dt >= r get 2r (one distance transform per radius; the implementation before the
+    maximal-ball painting)."""
+    import math
+
+    from scipy import ndimage
+
+    from sedflow.grains.pore_size import _radii
+
+    pore = alpha.astype(bool)
+    r_bound = float(ndimage.distance_transform_edt(pore).max())
+    w = int(min(math.ceil(r_bound) + 1, max(1, min(pore.shape) // 2)))
+    padded = pore
+    for ax in range(3):
+        width = [(0, 0)] * 3
+        width[ax] = (w, w)
+        padded = np.pad(padded, width, mode="wrap" if periodic[ax] else "symmetric")
+    dt = ndimage.distance_transform_edt(padded)
+    out = np.where(padded, 1.0, 0.0).astype(np.float32)
+    for r in _radii(float(dt.max()), n_radii):
+        covered = ndimage.distance_transform_edt(~(dt >= r)) < r
+        out[covered & padded] = 2.0 * r
+    return out[tuple(slice(w, w + n) for n in pore.shape)]
+
+
+@pytest.mark.parametrize("periodic, n_radii", [((True, True, False), 24), ((False,) * 3, 5)])
+def test_maximal_balls_equal_the_radius_sweep(periodic, n_radii):
+    """On a random bed of overlapping spheres the painted maximal balls give exactly the
+    sweep's local thickness (every grid radius, and a coarse geometric grid)."""
+    rng = np.random.default_rng(4)
+    n = 40
+    i = np.indices((n, n, 32)).astype(float)
+    solid = np.zeros((n, n, 32), bool)
+    for c, r in zip(rng.uniform(0, n, (30, 3)), rng.uniform(2, 7, 30), strict=True):
+        solid |= ((i[0] - c[0]) ** 2 + (i[1] - c[1]) ** 2 + (i[2] - c[2] * 0.8) ** 2) < r * r
+    a = (~solid).astype(np.uint8)
+    assert 0.3 < a.mean() < 0.8
+    ref = _sweep_reference(a, periodic, n_radii)
+    got = local_thickness(a, periodic, n_radii)
+    assert len(np.unique(ref)) > 4
+    np.testing.assert_array_equal(got, ref)
+
+
+def test_scipy_fallback_gives_the_same_thickness(monkeypatch):
+    """Without the edt package the scipy distance transform is used; squared distances are
+    integers in both, so the local thickness is identical."""
+    import sys
+
+    rng = np.random.default_rng(9)
+    a = (rng.random((30, 26, 22)) < 0.7).astype(np.uint8)
+    with_edt = local_thickness(a, (True, False, True))
+    monkeypatch.setitem(sys.modules, "edt", None)  # import edt -> ImportError
+    np.testing.assert_array_equal(local_thickness(a, (True, False, True)), with_edt)
