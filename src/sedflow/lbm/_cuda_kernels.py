@@ -15,7 +15,8 @@ touches only its own column, so no barrier is needed in the step kernels.
 Per-node link lists. The CPU kernels walk the wall links of a block in table order; every link
 reads and writes slots of its own node only (``wa = q B + j``, ``wb = opp(q) B + j``), so the
 order matters only among the links of one node. Here the links are regrouped by node (a CSR
-``ptr[i] .. ptr[i + 1]``, stable in table order: :func:`sedflow.lbm.cuda.node_lists`) with
+``ptr[i] .. ptr[i + 1]``, stable in table order: :func:`sedflow.lbm.cuda.node_lists`; a list
+with no link anywhere has ``ptr = [0]`` and costs no memory traffic) with
 their population ``q`` (uint8) and coefficient ``kappa`` as separate arrays (structure of
 arrays), and each thread walks its own: the same operations, in the same order, per node.
 
@@ -53,6 +54,10 @@ def build(dtype_name: str) -> dict:
     T = float32 if dtype_name == "float32" else float64
     NB = B
     NQ = 19
+    # shared-array shapes must be compile-time constants: closure values, not expressions
+    TILE = NQ * NB
+    RED = 5 * NB
+    FRED = 5 * FINISH_THREADS
 
     @cuda.jit(device=True, inline=True)
     def opp(q):
@@ -60,6 +65,8 @@ def build(dtype_name: str) -> dict:
 
     @cuda.jit(device=True, inline=True)
     def negate(s, j, i, ptr, lq):
+        if ptr.shape[0] == 1:  # no such link anywhere: no traffic (node_lists)
+            return
         for t in range(ptr[i], ptr[i + 1]):
             o = int(lq[t]) * NB + j
             s[o] = -s[o]
@@ -67,6 +74,8 @@ def build(dtype_name: str) -> dict:
     @cuda.jit(device=True, inline=True)
     def walls_pre(s, j, i, ptr, lq, lk):
         # incoming wall population f_q = P + kappa f_d (see _kernels._walls_pre)
+        if ptr.shape[0] == 1:
+            return
         for t in range(ptr[i], ptr[i + 1]):
             q = int(lq[t])
             s[q * NB + j] += lk[t] * s[opp(q) * NB + j]
@@ -74,6 +83,8 @@ def build(dtype_name: str) -> dict:
     @cuda.jit(device=True, inline=True)
     def walls_post(s, j, i, ptr, lq, lk):
         # P = ft_d - kappa ft_q into the bounce-back slot (tile AA-swapped, _kernels._walls_post)
+        if ptr.shape[0] == 1:
+            return
         for t in range(ptr[i], ptr[i + 1]):
             q = int(lq[t])
             s[q * NB + j] -= lk[t] * s[opp(q) * NB + j]
@@ -121,7 +132,7 @@ def build(dtype_name: str) -> dict:
     @cuda.jit
     def even(ff, n, cst, km, wptr, wq, wk, optr, oq):
         """AA even step: own slots in, collide, post-collision opp(q) into slot q."""
-        s = cuda.shared.array(NQ * NB, T)
+        s = cuda.shared.array(TILE, T)
         j = cuda.threadIdx.x
         i = cuda.blockIdx.x * NB + j
         if i < n:
@@ -137,7 +148,7 @@ def build(dtype_name: str) -> dict:
     @cuda.jit
     def odd(ff, aa, n, cst, km, wptr, wq, wk, rptr, rq):
         """AA odd step: gather through aa, collide, scatter back to the same addresses."""
-        s = cuda.shared.array(NQ * NB, T)
+        s = cuda.shared.array(TILE, T)
         j = cuda.threadIdx.x
         i = cuda.blockIdx.x * NB + j
         if i < n:
@@ -175,8 +186,8 @@ def build(dtype_name: str) -> dict:
 
         ``swapped``: after an even step (incoming populations through aa, plane signs of the
         readers ``sptr/sq``); else the natural layout (plane signs of the owners)."""
-        s = cuda.shared.array(NQ * NB, float64)
-        red = cuda.shared.array(5 * NB, float64)
+        s = cuda.shared.array(TILE, float64)
+        red = cuda.shared.array(RED, float64)
         j = cuda.threadIdx.x
         i = cuda.blockIdx.x * NB + j
         for k in range(5):
@@ -215,7 +226,7 @@ def build(dtype_name: str) -> dict:
     @cuda.jit
     def finish(part, nparts, out):
         """One block: the partials summed in a fixed order (independent of scheduling)."""
-        red = cuda.shared.array(5 * FINISH_THREADS, float64)
+        red = cuda.shared.array(FRED, float64)
         j = cuda.threadIdx.x
         acc0 = 0.0
         acc1 = 0.0
@@ -257,6 +268,8 @@ def build(dtype_name: str) -> dict:
         if i < n:
             for q in range(NQ):
                 ff[q * n + i] -= w[q] * s
+            if wptr.shape[0] == 1:
+                return
             for t in range(wptr[i], wptr[i + 1]):
                 q = int(wq[t])
                 ff[q * n + i] += w[q] * s * wk[t]

@@ -92,16 +92,21 @@ def select_gpu(index: int) -> str:
 def node_lists(ptr: np.ndarray, offsets: np.ndarray, n: int, *values) -> tuple:
     """Regroup per-block link offsets (``q B + j`` of block ``b``, :mod:`._kernels`) by node.
 
-    Returns ``(node_ptr (n + 1,) int64, q (L,) uint8, *values reordered)``: the links of node
-    ``i`` are ``node_ptr[i] .. node_ptr[i + 1]``, in their table order (a stable sort), so a
-    thread that walks its node's list does what the CPU block loop does for that node.
+    Returns ``(node_ptr, q (L,) uint8, *values reordered)``: the links of node ``i`` are
+    ``node_ptr[i] .. node_ptr[i + 1]``, in their table order (a stable sort), so a thread that
+    walks its node's list does what the CPU block loop does for that node. ``node_ptr`` is
+    int32 (int64 from 2**31 links) of length ``n + 1``, or ``[0]`` when there is no link at
+    all (the kernels then skip the list without reading it).
     """
     ptr = np.asarray(ptr, np.int64)
     off = np.asarray(offsets, np.int64)
+    if off.size == 0:
+        return (np.zeros(1, np.int32), np.zeros(0, np.uint8),
+                *(np.asarray(v)[:0] for v in values))
     block = np.repeat(np.arange(len(ptr) - 1, dtype=np.int64), np.diff(ptr))
     node = block * B + off % B
     order = np.argsort(node, kind="stable")
-    node_ptr = np.zeros(n + 1, np.int64)
+    node_ptr = np.zeros(n + 1, np.int32 if off.size < 2**31 else np.int64)
     np.cumsum(np.bincount(node, minlength=n)[:n], out=node_ptr[1:])
     return (node_ptr, (off // B)[order].astype(np.uint8),
             *(np.asarray(v)[order] for v in values))
@@ -110,7 +115,7 @@ def node_lists(ptr: np.ndarray, offsets: np.ndarray, n: int, *values) -> tuple:
 def device_bytes(n: int, dtype: str, aa_itemsize: int, n_links: int, n_planes: int) -> int:
     """GPU memory of a run [bytes]: populations, address table, per-node link lists."""
     item = np.dtype(dtype).itemsize
-    return int(19 * n * item + 18 * n * aa_itemsize + 3 * 8 * (n + 1)
+    return int(19 * n * item + 18 * n * aa_itemsize + 3 * 4 * (n + 1)
                + n_links * (1 + item) + 2 * n_planes + (n // B + 1) * 5 * 8)
 
 
