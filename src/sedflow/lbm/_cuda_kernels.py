@@ -100,22 +100,29 @@ def build(dtype_name: str) -> dict:
         s[b * NB + j] = ha - pp - mm
 
     @cuda.jit(device=True, inline=True)
-    def collide(s, j, cst, km):
-        hp, hm, op = cst[0], cst[1], cst[2]
-        m1, m2, wp0, wp1, wp2 = cst[6], cst[7], cst[8], cst[9], cst[10]
+    def density_momentum(s, j):
+        # sum_q h_q and sum_q c_q h_q of the tile column j, in the tile's precision (lattice
+        # order of lattice.py; the CPU kernels' sums, term for term)
         drho = s[j]
         for q in range(1, NQ):
             drho += s[q * NB + j]
         h = s
-        ux = (h[1 * NB + j] + h[7 * NB + j] + h[9 * NB + j] + h[11 * NB + j] + h[13 * NB + j]) \
-            - (h[2 * NB + j] + h[8 * NB + j] + h[10 * NB + j] + h[12 * NB + j]
-               + h[14 * NB + j]) + cst[3]
-        uy = (h[3 * NB + j] + h[7 * NB + j] + h[10 * NB + j] + h[15 * NB + j] + h[17 * NB + j]) \
-            - (h[4 * NB + j] + h[8 * NB + j] + h[9 * NB + j] + h[16 * NB + j]
-               + h[18 * NB + j]) + cst[4]
-        uz = (h[5 * NB + j] + h[11 * NB + j] + h[14 * NB + j] + h[15 * NB + j] + h[18 * NB + j]) \
-            - (h[6 * NB + j] + h[12 * NB + j] + h[13 * NB + j] + h[16 * NB + j]
-               + h[17 * NB + j]) + cst[5]
+        jx = (h[1 * NB + j] + h[7 * NB + j] + h[9 * NB + j] + h[11 * NB + j] + h[13 * NB + j]) \
+            - (h[2 * NB + j] + h[8 * NB + j] + h[10 * NB + j] + h[12 * NB + j] + h[14 * NB + j])
+        jy = (h[3 * NB + j] + h[7 * NB + j] + h[10 * NB + j] + h[15 * NB + j] + h[17 * NB + j]) \
+            - (h[4 * NB + j] + h[8 * NB + j] + h[9 * NB + j] + h[16 * NB + j] + h[18 * NB + j])
+        jz = (h[5 * NB + j] + h[11 * NB + j] + h[14 * NB + j] + h[15 * NB + j] + h[18 * NB + j]) \
+            - (h[6 * NB + j] + h[12 * NB + j] + h[13 * NB + j] + h[16 * NB + j] + h[17 * NB + j])
+        return drho, jx, jy, jz
+
+    @cuda.jit(device=True, inline=True)
+    def collide(s, j, cst, km):
+        hp, hm, op = cst[0], cst[1], cst[2]
+        m1, m2, wp0, wp1, wp2 = cst[6], cst[7], cst[8], cst[9], cst[10]
+        drho, jx, jy, jz = density_momentum(s, j)
+        ux = jx + cst[3]
+        uy = jy + cst[4]
+        uz = jz + cst[5]
         a1 = wp1 * drho
         a2 = wp2 * drho
         s[j] = s[j] - op * s[j] + wp0 * drho
@@ -165,20 +172,8 @@ def build(dtype_name: str) -> dict:
 
     @cuda.jit(device=True, inline=True)
     def moments(s, j, hf):
-        rho = 0.0
-        for q in range(NQ):
-            rho += s[q * NB + j]
-        h = s
-        ux = (h[1 * NB + j] + h[7 * NB + j] + h[9 * NB + j] + h[11 * NB + j] + h[13 * NB + j]) \
-            - (h[2 * NB + j] + h[8 * NB + j] + h[10 * NB + j] + h[12 * NB + j]
-               + h[14 * NB + j]) + hf[0]
-        uy = (h[3 * NB + j] + h[7 * NB + j] + h[10 * NB + j] + h[15 * NB + j] + h[17 * NB + j]) \
-            - (h[4 * NB + j] + h[8 * NB + j] + h[9 * NB + j] + h[16 * NB + j]
-               + h[18 * NB + j]) + hf[1]
-        uz = (h[5 * NB + j] + h[11 * NB + j] + h[14 * NB + j] + h[15 * NB + j] + h[18 * NB + j]) \
-            - (h[6 * NB + j] + h[12 * NB + j] + h[13 * NB + j] + h[16 * NB + j]
-               + h[17 * NB + j]) + hf[2]
-        return rho, ux, uy, uz
+        rho, jx, jy, jz = density_momentum(s, j)
+        return rho, jx + hf[0], jy + hf[1], jz + hf[2]
 
     @cuda.jit
     def stats(ff, aa, n, hf, swapped, wptr, wq, wk, sptr, sq, part):
