@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import math
 import os
 import re
 from pathlib import Path
@@ -118,7 +119,7 @@ def velocity_plot(image, velocity: np.ndarray, path: Path, k_m2: float | None = 
     ax.set_xlabel("y [mm]")
     ax.set_ylabel("z [mm]")
     title = f"|u| / <u_{'xyz'[flow_axis]}>, x = {(lo[0] + (ix + 0.5) * h) * 1e3:.2f} mm"
-    if k_m2:
+    if k_m2 and math.isfinite(k_m2):
         phi = float(pore.mean())
         title += (f"\n<u> = k G / (mu phi) = {k_m2 * 10.0 / 1e-3 / phi * 1e3:.3g} mm/s "
                   "for water at G = 10 Pa/m")

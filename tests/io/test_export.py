@@ -589,3 +589,22 @@ def test_csv_header_is_fixed_for_every_reader(tmp_path, box, note):
     df = pd.read_csv(out, comment="#")
     assert list(df.columns) == ["x", "y", "z", "r"]
     np.testing.assert_array_equal(df.to_numpy(), ref)
+
+
+def test_stl_refuses_a_packing_with_the_same_seed_and_count_but_other_grains(sphere_run,
+                                                                               tmp_path):
+    """The packing beside a voxels file must be the one it was made from: the same seed and
+    grain count with other radii (another grading) is refused, not meshed."""
+    d, _, image = sphere_run
+    other = tmp_path / "other"
+    other.mkdir()
+    save_voxels(image, other / "voxels-cccc.h5")
+    from sedflow.io.hdf5 import load_packing
+
+    pk = load_packing(d / "packing-aaaa.h5")
+    fake = Packing(centres=pk.centres, radii=0.5 * pk.radii, supports=pk.supports,
+                   drop_index=pk.drop_index, box=pk.box, grading={"kind": "other"}, seed=pk.seed,
+                   stats=pk.stats, config=pk.config)
+    save_packing(fake, other / "packing-dddd.h5")
+    with pytest.raises(ValueError, match="is not the packing of these voxels"):
+        ex.export(other / "voxels-cccc.h5", "stl", out=tmp_path / "w.stl")

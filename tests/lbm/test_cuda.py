@@ -136,3 +136,27 @@ def test_gpu_analytic_geometries_give_the_cpu_k(geometry):
     kw = dict(boundary="periodic", tol=1e-7, progress=False)
     k = {d: permeability(img, 1e-6, "x", device=d, **kw).k_lu for d in ("cpu", "cuda")}
     assert k["cuda"] == pytest.approx(k["cpu"], rel=1e-5)
+
+
+def test_auto_runs_on_the_cpu_when_the_gpu_is_too_small(monkeypatch):
+    """device='auto' with a GPU whose free memory is too small runs on the CPU and says so
+    (warning and FlowResult.notes); device='cuda' is refused with the numbers."""
+    from sedflow.lbm import cuda as lc
+    from sedflow.lbm import permeability
+
+    def too_small(need):
+        raise MemoryError(f"the flow needs ~{need / 2**30:.2f} GiB on the GPU, which has "
+                          "0.00 GiB free")
+
+    monkeypatch.setattr(lc, "resolve_device", lambda d: ("cpu", "CPU") if d == "cpu"
+                        else ("cuda", "GPU 0: a small GPU"))
+    monkeypatch.setattr(lc, "check_gpu_memory", too_small)
+    img = np.ones((6, 6, 6), np.uint8)
+    img[2:4, 2:4, :] = 0
+    kw = dict(boundary="periodic", tol=1e-4, progress=False)
+    with pytest.warns(RuntimeWarning, match="ran on the CPU"):
+        r = permeability(img, 1.0, "z", device="auto", **kw)
+    assert r.device == "cpu" and "ran on the CPU (device='auto')" in r.notes
+    assert r.k_lu == pytest.approx(permeability(img, 1.0, "z", device="cpu", **kw).k_lu)
+    with pytest.raises(MemoryError, match="GiB on the GPU"):
+        permeability(img, 1.0, "z", device="cuda", **kw)

@@ -290,9 +290,13 @@ def test_one_realisation_per_gpu(monkeypatch):
     assert ex._bind_gpu(flow) == "GPU 1" and chosen == [1]
     assert ex._bind_gpu(SimpleNamespace(flow=SimpleNamespace(device="cpu"))) is None
     assert ex._bind_gpu(SimpleNamespace(flow=None)) is None
-    study = SimpleNamespace(realisations=[SimpleNamespace(config={"flow": {"tol": 1e-4}})])
-    assert ex._study_uses_gpus(study) == 2
-    study_cpu = SimpleNamespace(realisations=[SimpleNamespace(config={"flow": {"device": "cpu"}})])
-    assert ex._study_uses_gpus(study_cpu) == 0
+    def study(*reals):
+        return SimpleNamespace(realisations=[SimpleNamespace(config=c, until=u) for c, u in reals])
+
+    assert ex._study_uses_gpus(study(({"flow": {"tol": 1e-4}}, "flow"))) == 2
+    assert ex._study_uses_gpus(study(({"flow": {"device": "cpu"}}, "flow"))) == 0
+    # packing- or voxels-only studies keep one worker per core
+    assert ex._study_uses_gpus(study(({"flow": {"tol": 1e-4}}, "voxels"),
+                                     ({"voxels": {}}, "flow"))) == 0
     monkeypatch.setattr(lc, "gpu_count", lambda: 0)
     assert ex._bind_gpu(flow) is None

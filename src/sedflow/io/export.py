@@ -150,19 +150,27 @@ def _resolve(source, fmt: str) -> dict[str, Path]:
 def grains_of_image(packing_path: Path, image):
     """The mapped grains a voxel image was made from: its packing with the image's mappings
     and grains seed (``map_grains`` is deterministic); refused when the packing is another
-    one (grain count or packing seed differ)."""
+    one (the image's provenance of its packing: seed, grain count, grading, box, config)."""
     from ..grains import map_grains
     from .hdf5 import load_packing
 
     pk = load_packing(packing_path)
-    prov = image.provenance
-    made_from = (prov.get("n_grains"), (prov.get("source") or {}).get("packing_seed"))
-    if made_from != (pk.n_grains, pk.seed):
+    made_from = image.provenance.get("source") or {}
+    this = {"packing_seed": int(pk.seed), "grading": pk.grading, "n_grains": pk.n_grains,
+            "box": [pk.box.lx, pk.box.ly, pk.box.boundary], "config": pk.config}
+
+    def plain(d):  # the provenance went through JSON: compare in that form
+        return json.loads(json.dumps(d, default=str, sort_keys=True))
+
+    keys = [k for k in this if k in made_from]
+    if not {"packing_seed", "n_grains"} <= set(keys) or \
+            plain({k: this[k] for k in keys}) != plain({k: made_from[k] for k in keys}):
         raise ValueError(f"source: {packing_path.name} ({pk.n_grains} grains, seed {pk.seed}) "
-                         f"is not the packing of these voxels ({made_from[0]} grains, seed "
-                         f"{made_from[1]}); use --surface voxel or the run folder of the voxels")
+                         f"is not the packing of these voxels ({made_from.get('n_grains')} "
+                         f"grains, seed {made_from.get('packing_seed')}, or another grading or "
+                         "box); use --surface voxel or the run folder of the voxels")
     chain = [{k: v for k, v in m.items() if k != "mean_volume_factor"} for m in image.mappings]
-    return map_grains(pk, chain, seed=prov.get("grains_seed"))
+    return map_grains(pk, chain, seed=image.provenance.get("grains_seed"))
 
 
 def _read_velocity(path: Path):

@@ -24,11 +24,9 @@ DEVICES = ("auto", "cpu", "cuda")
 
 
 @functools.lru_cache(maxsize=1)
-def cuda_status() -> tuple[bool, str]:
-    """``(usable, what)``: whether ``device="cuda"`` can run here, and on what (or why not).
-
-    The simulator (``NUMBA_ENABLE_CUDASIM=1``) counts as usable, for tests; ``device="auto"``
-    never picks it (:func:`resolve_device`). Probed once per process."""
+def _probe() -> tuple[bool, str]:
+    """Whether numba.cuda imports and finds a driver and a GPU (once per process; creates no
+    CUDA context, so a study worker can still choose its GPU first)."""
     try:
         from numba import config, cuda
     except Exception as err:  # pragma: no cover - numba without its CUDA target
@@ -38,12 +36,29 @@ def cuda_status() -> tuple[bool, str]:
     try:
         if not cuda.is_available():
             return False, "no usable CUDA GPU or driver (numba.cuda.is_available() is False)"
-        dev = cuda.get_current_device()
-        name = dev.name.decode() if isinstance(dev.name, bytes) else str(dev.name)
-        return True, f"{name} (compute capability {dev.compute_capability[0]}." \
-                     f"{dev.compute_capability[1]})"
     except Exception as err:  # pragma: no cover - driver present but unusable
         return False, f"CUDA is not usable ({type(err).__name__}: {err})"
+    return True, ""
+
+
+def cuda_status() -> tuple[bool, str]:
+    """``(usable, what)``: whether ``device="cuda"`` can run here, and on what (the current
+    GPU of this process) or why not.
+
+    The simulator (``NUMBA_ENABLE_CUDASIM=1``) counts as usable, for tests; ``device="auto"``
+    never picks it (:func:`resolve_device`)."""
+    ok, what = _probe()
+    if not ok or what:
+        return ok, what
+    from numba import cuda
+
+    try:
+        dev = cuda.get_current_device()
+    except Exception as err:  # pragma: no cover - driver present but unusable
+        return False, f"CUDA is not usable ({type(err).__name__}: {err})"
+    name = dev.name.decode() if isinstance(dev.name, bytes) else str(dev.name)
+    cc = dev.compute_capability
+    return True, f"GPU {dev.id}: {name} (compute capability {cc[0]}.{cc[1]})"
 
 
 def resolve_device(device: str) -> tuple[str, str]:
@@ -71,12 +86,12 @@ def gpu_count() -> int:
     """Real CUDA GPUs visible to this process (0 without one, and under the simulator)."""
     from numba import config
 
-    ok, _ = cuda_status()
+    ok, _ = _probe()
     if not ok or config.ENABLE_CUDASIM:
         return 0
     from numba import cuda
 
-    return len(cuda.gpus)
+    return len(cuda.gpus)  # enumerates the devices without creating a context
 
 
 def select_gpu(index: int) -> str:
@@ -125,7 +140,9 @@ def check_gpu_memory(need: int) -> None:
 
     if config.ENABLE_CUDASIM:
         return
-    free, total = cuda.current_context().get_memory_info()
+    ctx = cuda.current_context()
+    ctx.deallocations.clear()  # frees Numba still holds back count as used otherwise
+    free, total = ctx.get_memory_info()
     if need > 0.95 * free:
         raise MemoryError(f"the flow needs ~{need / 2**30:.2f} GiB on the GPU, which has "
                           f"{free / 2**30:.2f} GiB free of {total / 2**30:.2f} GiB; use "
@@ -147,10 +164,12 @@ class _DeviceTables:
         self.planes = {}
 
     def planes_for(self, prob, ax: int) -> tuple:
-        """(own ptr, own q, read ptr, read q) device arrays of the sign-reversing plane slots."""
+        """(own ptr, own q, read ptr, read q) device arrays of the sign-reversing plane slots
+        (those of one force axis at a time are kept: the memory estimate counts one)."""
         if ax not in self.planes:
             from numba import cuda
 
+            self.planes.clear()
             t = prob.walls.kernel_tuple(ax)
             own = node_lists(t[4], t[5], prob.n)
             read = node_lists(t[6], t[7], prob.n)

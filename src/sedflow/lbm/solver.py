@@ -220,6 +220,7 @@ def permeability(
     _check_choice("dtype", dtype, _DTYPES)
     from .cuda import resolve_device
 
+    requested_device = device
     device, device_name = resolve_device(device)
     tol = _check_positive("tol", tol)
     window = _check_positive("window", window, integer=True, above=1)
@@ -265,7 +266,7 @@ def permeability(
         boundary=bnd,
         mirror=mirror,
         wall_scheme="halfway" if walls is None else "interpolated",
-        device="cpu" if device == "cpu" else f"cuda: {device_name}",
+        device="not run",  # set below, once the domain fits a device
     )
 
     keep, perc, connected, reason = _percolation(a, axes, bnd)
@@ -284,9 +285,14 @@ def permeability(
         )
 
     sample = dict(n_sample=n_sample, nu=nu, tau=tau, tau_minus=tau_minus, dtype=dtype, tol=tol,
-                  window=window, max_steps=max_steps, progress=progress, device=device)
+                  window=window, max_steps=max_steps, progress=progress, device=device,
+                  cpu_if_too_big=requested_device == "auto")
     prob, nodes, shape, note, g, d_h = prepare_problem(keep, bnd, mirror, walls, a.shape, force,
                                                        **sample)
+    prob.keep_populations = bool(return_velocity)
+    common["device"] = "cpu" if prob.device == "cpu" else f"cuda: {device_name}"
+    if prob.device != device:
+        common["notes"] = "; ".join(filter(None, [common["notes"], prob.device_note]))
     del keep
     n = prob.n
     dwalls = prob.walls
@@ -368,12 +374,14 @@ def permeability(
 
 
 def prepare_problem(keep, bnd, mirror, walls, image_shape, force, *, n_sample, nu, tau,
-                    tau_minus, dtype, tol, window, max_steps, progress, device="cpu"):
+                    tau_minus, dtype, tol, window, max_steps, progress, device="cpu",
+                    cpu_if_too_big=False):
     """The solver's domain and the :class:`~sedflow.lbm.stepping.Problem` of a pore mask.
 
     ``keep`` is the image's percolating pore mask; returns ``(prob, nodes, domain shape,
     boundary note, body force g, hydraulic diameter d_h)``. With ``device="cuda"`` the device
-    arrays are checked against the GPU's free memory first.
+    arrays are checked against the GPU's free memory first: too big is a MemoryError, or,
+    with ``cpu_if_too_big`` (``device="auto"``), a CPU run (``prob.device_note`` says why).
     """
     symmetric = tuple(b == "mirror" and mirror == "half" for b in bnd)
     domain, note = sparse.prepare_domain(keep.astype(np.uint8), bnd, mirror)
@@ -391,13 +399,21 @@ def prepare_problem(keep, bnd, mirror, walls, image_shape, force, *, n_sample, n
     shape = domain.shape
     del domain
     dwalls = domain_walls(walls, image_shape, bnd, shape, nodes, aa, dtype, planes)
+    device_note = ""
     if device == "cuda":
         from .cuda import check_gpu_memory, device_bytes
 
-        check_gpu_memory(device_bytes(n, dtype, aa.dtype.itemsize, dwalls.n_interpolated,
-                                      0 if planes is None else len(planes)))
+        try:
+            check_gpu_memory(device_bytes(n, dtype, aa.dtype.itemsize, dwalls.n_interpolated,
+                                          0 if planes is None else len(planes)))
+        except MemoryError as err:
+            if not cpu_if_too_big:
+                raise
+            device, device_note = "cpu", f"ran on the CPU (device='auto'): {err}"
+            warnings.warn(device_note, RuntimeWarning, stacklevel=3)
     prob = Problem(aa, n, n_sample, nu, tau, tau_minus, dtype, dwalls, tol, window, max_steps,
                    progress, symmetric=symmetric, device=device)
+    prob.device_note = device_note
     return prob, nodes, shape, note, g, d_h
 
 

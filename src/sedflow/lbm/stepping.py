@@ -46,6 +46,8 @@ class Problem:
     initial: np.ndarray | None = None  # (3, n) node velocities of the start (None: rest)
     symmetric: tuple = (False, False, False)  # axes solved as symmetry planes (mirror="half")
     device: str = "cpu"  # "cpu" or "cuda" (resolved: lbm.cuda.resolve_device)
+    device_note: str = ""  # why the run is not on the requested device, if it is not
+    keep_populations: bool = True  # return the final populations (velocity field, resume)
 
 
 
@@ -153,6 +155,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
             ff = equilibrium_populations(prob.initial, prob.walls, ax, prob.dtype)
         steps, prev, tail, hist = 0, None, TailEstimate(tol=prob.tol), []
     stp = make_stepper(prob, fvec, ff, ax)
+    del ff  # the stepper holds it (on the GPU: a device copy; the host array can go)
     keep = mirrored_mean_mask(prob.symmetric, ax)
     bar = None
     if show_progress(prob.progress):
@@ -206,5 +209,6 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
     finally:
         if bar is not None:
             bar.close()
-    return dict(U=U, steps=steps, res=res, conv=conv, ma=ma, err=err, ff=stp.populations(),
-                dt=time.perf_counter() - t0, hist=hist)
+    dt = time.perf_counter() - t0  # stats() synchronise the device once per window
+    ff = stp.populations() if prob.keep_populations else None
+    return dict(U=U, steps=steps, res=res, conv=conv, ma=ma, err=err, ff=ff, dt=dt, hist=hist)

@@ -204,10 +204,12 @@ def _bind_gpu(cfg) -> str | None:
 
 
 def _study_uses_gpus(study) -> int:
-    """GPUs to give one worker each (0 when every flow runs on the CPU or none is here)."""
-    devices = {((r.config or {}).get("flow") or {}).get("device", "auto")
-               for r in study.realisations}
-    if devices <= {"cpu"}:
+    """GPUs to give one worker each (0 when no realisation runs a flow that may use CUDA, or
+    none is here)."""
+    gpu_flows = [r for r in study.realisations
+                 if r.until == "flow" and (r.config or {}).get("flow")
+                 and r.config["flow"].get("device", "auto") != "cpu"]
+    if not gpu_flows:
         return 0
     from ...lbm.cuda import gpu_count
 
