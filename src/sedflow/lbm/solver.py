@@ -412,8 +412,7 @@ def prepare_problem(keep, bnd, mirror, walls, image_shape, force, *, n_sample, n
             device, device_note = "cpu", f"ran on the CPU (device='auto'): {err}"
             warnings.warn(device_note, RuntimeWarning, stacklevel=3)
     prob = Problem(aa, n, n_sample, nu, tau, tau_minus, dtype, dwalls, tol, window, max_steps,
-                   progress, symmetric=symmetric, device=device)
-    prob.device_note = device_note
+                   progress, symmetric=symmetric, device=device, device_note=device_note)
     return prob, nodes, shape, note, g, d_h
 
 
