@@ -40,8 +40,8 @@ from ._kernels import B
 
 __all__ = ["B", "build"]
 
-#: threads of the block that sums the block partials (power of two)
-FINISH_THREADS = 128
+#: threads of the block that sums the block partials (the block size: one reduction code)
+FINISH_THREADS = B
 
 
 @functools.lru_cache(maxsize=2)
@@ -57,7 +57,6 @@ def build(dtype_name: str) -> dict:
     # shared-array shapes must be compile-time constants: closure values, not expressions
     TILE = NQ * NB
     RED = 5 * NB
-    FRED = 5 * FINISH_THREADS
 
     @cuda.jit(device=True, inline=True)
     def opp(q):
@@ -175,6 +174,22 @@ def build(dtype_name: str) -> dict:
         rho, jx, jy, jz = density_momentum(s, j)
         return rho, jx + hf[0], jy + hf[1], jz + hf[2]
 
+    @cuda.jit(device=True, inline=True)
+    def block_reduce(red, j):
+        """Tree reduction of ``red[k * NB + j]`` over the block into ``red[k * NB]``: sums for
+        k = 0, 1, 2, 4, the maximum for k = 3 (a NaN is carried). Every thread calls it."""
+        cuda.syncthreads()
+        half = NB // 2
+        while half > 0:
+            if j < half:
+                for k in (0, 1, 2, 4):
+                    red[k * NB + j] += red[k * NB + j + half]
+                b = red[3 * NB + j + half]
+                if not b <= red[3 * NB + j]:
+                    red[3 * NB + j] = b
+            cuda.syncthreads()
+            half //= 2
+
     @cuda.jit
     def stats(ff, aa, n, hf, swapped, wptr, wq, wk, sptr, sq, part):
         """Block partials (sum u (3), max |u|^2, sum rho) of the current state into part[b].
@@ -203,17 +218,7 @@ def build(dtype_name: str) -> dict:
             red[2 * NB + j] = uz
             red[3 * NB + j] = ux * ux + uy * uy + uz * uz
             red[4 * NB + j] = rho
-        cuda.syncthreads()
-        half = NB // 2
-        while half > 0:
-            if j < half:
-                for k in (0, 1, 2, 4):
-                    red[k * NB + j] += red[k * NB + j + half]
-                b = red[3 * NB + j + half]
-                if not b <= red[3 * NB + j]:  # also carries a NaN
-                    red[3 * NB + j] = b
-            cuda.syncthreads()
-            half //= 2
+        block_reduce(red, j)
         if j == 0:
             for k in range(5):
                 part[cuda.blockIdx.x, k] = red[k * NB]
@@ -221,14 +226,14 @@ def build(dtype_name: str) -> dict:
     @cuda.jit
     def finish(part, nparts, out):
         """One block: the partials summed in a fixed order (independent of scheduling)."""
-        red = cuda.shared.array(FRED, float64)
+        red = cuda.shared.array(RED, float64)
         j = cuda.threadIdx.x
         acc0 = 0.0
         acc1 = 0.0
         acc2 = 0.0
         acc3 = 0.0
         acc4 = 0.0
-        for b in range(j, nparts, FINISH_THREADS):
+        for b in range(j, nparts, NB):
             acc0 += part[b, 0]
             acc1 += part[b, 1]
             acc2 += part[b, 2]
@@ -236,24 +241,14 @@ def build(dtype_name: str) -> dict:
                 acc3 = part[b, 3]
             acc4 += part[b, 4]
         red[j] = acc0
-        red[FINISH_THREADS + j] = acc1
-        red[2 * FINISH_THREADS + j] = acc2
-        red[3 * FINISH_THREADS + j] = acc3
-        red[4 * FINISH_THREADS + j] = acc4
-        cuda.syncthreads()
-        half = FINISH_THREADS // 2
-        while half > 0:
-            if j < half:
-                for k in (0, 1, 2, 4):
-                    red[k * FINISH_THREADS + j] += red[k * FINISH_THREADS + j + half]
-                b = red[3 * FINISH_THREADS + j + half]
-                if not b <= red[3 * FINISH_THREADS + j]:
-                    red[3 * FINISH_THREADS + j] = b
-            cuda.syncthreads()
-            half //= 2
+        red[NB + j] = acc1
+        red[2 * NB + j] = acc2
+        red[3 * NB + j] = acc3
+        red[4 * NB + j] = acc4
+        block_reduce(red, j)
         if j == 0:
             for k in range(5):
-                out[k] = red[k * FINISH_THREADS]
+                out[k] = red[k * NB]
 
     @cuda.jit
     def shift(ff, n, w, s, wptr, wq, wk):
