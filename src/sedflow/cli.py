@@ -162,7 +162,9 @@ def _add_export_parser(sub) -> None:
     e.add_argument("--flow-axis", choices=("x", "y", "z"), default=None,
                    help="palabos: the sedflow axis written as Palabos' x (its permeability "
                         "example's flow direction; z for the vertical k; default x)")
-    e.add_argument("--surface", choices=("exact", "voxel", "smooth"), default=None,
+    from .io.formats.stl import STL_SURFACES
+
+    e.add_argument("--surface", choices=STL_SURFACES, default=None,
                    help="stl: exact grains meshed from the packing (default), the voxel "
                         "surface, or the voxel surface smoothed")
     e.add_argument("--subdivisions", type=int, default=None,

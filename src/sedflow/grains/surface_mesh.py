@@ -30,10 +30,6 @@ import math
 
 import numpy as np
 
-from ._surface_kernels import sphere_box_area
-
-SURFACE_KINDS = ("exact", "smooth", "voxel")
-
 
 def _need(module: str):
     import importlib
@@ -57,7 +53,7 @@ class SurfaceMesh:
         Vertex indices of each triangle, counter-clockwise seen from the pore side (normals
         point out of the grains).
     kind : str
-        One of :data:`SURFACE_KINDS`.
+        ``"exact"``, ``"voxel"`` or ``"smooth"`` (the module docstring).
     lo, hi : (3,) float64
         The box the surface is clipped (and capped) to [m].
     parameters : dict
@@ -106,6 +102,7 @@ def sphere_interface_area(grains, lo, hi) -> float | None:
     if not grains.is_spheres or grains.inflation != 1.0:
         return None
     from ..deposition._metrics import GL_W, GL_X
+    from ._surface_kernels import sphere_box_area  # numba: imported when first needed
 
     return float(sphere_box_area(grains.centres, grains.radii, np.asarray(lo, float),
                                  np.asarray(hi, float), grains.lx, grains.ly, grains.periodic,

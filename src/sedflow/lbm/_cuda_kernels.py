@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import functools
 
-import numpy as np
 from numba import cuda, float32, float64  # module globals: the simulator swaps ``cuda`` there
 
 from ._kernels import B
@@ -271,6 +270,3 @@ def n_blocks(n: int) -> int:
     """CUDA blocks of ``B`` threads for ``n`` nodes."""
     return max(1, (int(n) + B - 1) // B)
 
-
-def host_dtype(dtype_name: str):
-    return np.float32 if dtype_name == "float32" else np.float64
