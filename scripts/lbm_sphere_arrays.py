@@ -27,13 +27,17 @@ from sedflow.lbm import permeability  # noqa: E402
 DENSE_ZICK_HOMSY = [(0.45, 28.1), (np.pi / 6 - 1e-4, 42.14)]
 
 
+#: list the tunnel links (pore to pore through the sphere) with the wall links (--no-tunnels)
+TUNNELS = [True]
+
+
 def drag(phi, diameter, shift, walls, tol, tau=1.0, dtype="float32", gap_scheme="parabolic",
          link_scheme="cli"):
     radius = diameter / 2.0
     cell = radius / (3 * phi / (4 * np.pi)) ** (1 / 3)
     n = max(2, round(cell))
     radius = n * (3 * phi / (4 * np.pi)) ** (1 / 3)  # cell is an integer: keep phi exact
-    img, w = sphere_cell_links(n, radius, np.full(3, n / 2.0) + shift)
+    img, w = sphere_cell_links(n, radius, np.full(3, n / 2.0) + shift, tunnels=TUNNELS[0])
     t = time.perf_counter()
     r = permeability(img, 1.0, "x", boundary="periodic", walls=w if walls else None, tol=tol,
                      tau=tau, progress=False, max_steps=400_000, dtype=dtype,
@@ -58,7 +62,11 @@ def main(argv=None):
     p.add_argument("--gradient", action="store_true",
                    help="the gradient rule (lbm.gradient) against CLI on the same images, "
                         "parabolic gap rule for both (with --dense) or no gap links")
+    p.add_argument("--no-tunnels", action="store_true",
+                   help="leave the tunnel links (pore to pore through a sphere) open, as "
+                        "before they were listed")
     args = p.parse_args(argv)
+    TUNNELS[0] = not args.no_tunnels
     rng = np.random.default_rng(12)
     if args.gradient:
         return compare_gradient(args, rng)

@@ -61,6 +61,10 @@ def main(argv=None):
                    help="override the packing's configuration (with a --run-dir of its own), "
                         "e.g. --set deposition.box.lx=8 --set deposition.box.ly=8 "
                         "--set deposition.fill_height=28: a small bed for fine rungs")
+    p.add_argument("--open-tunnels", action="store_true",
+                   help="also solve every exact-surface scheme with the tunnel links (pore to "
+                        "pore through a grain, sedflow.grains.walls) left open, as before they "
+                        "were closed; rows '<scheme>/open'")
     args = p.parse_args(argv)
     print(subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
     grains = map_grains(packing_of(args.run_dir, args.overrides), [])
@@ -71,13 +75,18 @@ def main(argv=None):
     print(f"plug {grains.lx / r50:.1f} x {grains.ly / r50:.1f} x {args.height:g} R50, "
           f"R50 = {r50:.4g} m, tau {args.tau}, tol {args.tol}")
     print("scheme         vpr  shape            k [m^2]        k interior     err_est   steps  "
-          "gap links  fallback  time_s")
-    ladders = {s: [] for s in args.schemes}
-    interiors = {s: [] for s in args.schemes}
+          "gap links  fallback  time_s  tunnel links")
+    runs = [(s, True) for s in args.schemes] + [
+        (s, False) for s in args.schemes if args.open_tunnels and s != "halfway"]
+    ladders = {s + ("" if t else "/open"): [] for s, t in runs}
+    interiors = {s: [] for s in ladders}
     for vpr in args.resolutions:
         img = void_indicator(grains, voxels_per_radius=vpr, region=region)
-        walls = wall_distances(grains, img)
-        for scheme in args.schemes:
+        closed = wall_distances(grains, img)
+        opened = wall_distances(grains, img, tunnels=False) if args.open_tunnels else None
+        for scheme, tunnels in runs:
+            walls = closed if tunnels else opened
+            label = scheme + ("" if tunnels else "/open")
             t = time.perf_counter()
             r = permeability(img.alpha, img.voxel_size, "z", boundary=walls.boundary,
                              walls=None if scheme == "halfway" else walls, tau=args.tau,
@@ -87,15 +96,16 @@ def main(argv=None):
                              link_scheme="gradient" if scheme.startswith("gradient") else "cli",
                              interior_margin=int(round(args.interior_margin * vpr)))
             dt = time.perf_counter() - t
-            ladders[scheme].append((img.voxel_size, r.k_m2, r.convergence_error[0]))
-            interiors[scheme].append(r.k_interior_m2)
+            ladders[label].append((img.voxel_size, r.k_m2, r.convergence_error[0]))
+            interiors[label].append(r.k_interior_m2)
             nb = max(r.links.get("n_boundary_links", 1), 1)
             fb = r.links.get("n_fallback_links", 0) / nb
             gp = r.links.get("n_gap_links", 0) / nb
-            print(f"{scheme:<13} {vpr:4g}  {'x'.join(map(str, img.shape)):<15}  "
+            print(f"{label:<13} {vpr:4g}  {'x'.join(map(str, img.shape)):<15}  "
                   f"{r.k_m2:.6e}  {r.k_interior_m2:.6e}  {r.convergence_error[0]:.1e}  "
                   f"{r.steps[0]:6d}  "
-                  f"{100 * gp:6.1f} %  {100 * fb:6.1f} %  {dt:7.1f}", flush=True)
+                  f"{100 * gp:6.1f} %  {100 * fb:6.1f} %  {dt:7.1f}  "
+                  f"{r.links.get('n_tunnel_links', 0)}/{nb}", flush=True)
     if len(args.resolutions) < 2:
         return
     for scheme, lad in ladders.items():

@@ -27,6 +27,25 @@ def test_voxel_image_round_trip(small_bed, tmp_path):
         assert "numpy_version" in f["voxels"].attrs and "config" in f["voxels"].attrs
 
 
+def test_wall_links_round_trip_with_tunnel_flags(small_bed, tmp_path):
+    from sedflow.grains import wall_distances
+    from sedflow.io.voxels_h5 import load_walls
+
+    g = map_grains(small_bed, [])
+    im = void_indicator(g, voxels_per_radius=4, region="interior")
+    for tunnels in (True, False):
+        w = wall_distances(g, im, tunnels=tunnels)
+        back = load_walls(save_voxels(im, tmp_path / f"w{tunnels}.h5", walls=w))
+        for name in ("node", "direction", "q", "tunnel"):
+            assert np.array_equal(getattr(back, name), getattr(w, name)), name
+        assert back.boundary == w.boundary
+    # a file written before tunnel links: the flag is None, which the pipeline recomputes
+    with h5py.File(tmp_path / "wTrue.h5", "a") as f:
+        del f["voxels/walls/tunnel"]
+    assert load_walls(tmp_path / "wTrue.h5").tunnel is None
+    assert w.n_tunnel == 0 and wall_distances(g, im).n_tunnel > 0
+
+
 def test_grains_round_trip(small_bed, tmp_path):
     g = map_grains(small_bed, [Trigonometric(), Stretch(1.1, 1.1, 1.0)], seed=9)
     back = load_grains(save_grains(g, tmp_path / "grains.h5"))

@@ -61,8 +61,13 @@ def test_wall_fractions_match_brute_force(mappings):
     assert links.boundary == ("periodic", "periodic", "mirror")
     assert links.provenance["unresolved"] == 0
     assert np.all((links.q > 0) & (links.q <= 1))
-    # every link ends in a grain voxel and starts in a pore voxel
+    # every link starts in a pore voxel and ends in a grain voxel, or is a tunnel link
     assert np.all(img.alpha.reshape(-1)[links.node] == 1)
+    idx = np.stack(np.unravel_index(links.node.astype(np.int64), img.shape))
+    tgt = idx + C[links.direction.astype(np.int64)].T
+    tgt[:2] %= np.array(img.shape[:2])[:, None]
+    tgt[2] = np.clip(tgt[2], 0, img.shape[2] - 1)  # the mirror copy of the face voxel
+    assert np.array_equal(img.alpha[tuple(tgt)] == 1, links.tunnel)
     rng = np.random.default_rng(1)
     pick = rng.choice(links.n_links, size=60, replace=False)
     # include links folded at the mirror faces
@@ -124,3 +129,56 @@ def test_single_sphere_exact_distance():
     # |x0 + t h e_x| = 1  ->  t = (-x0_x - sqrt(1 - 0.01)) / h
     expect = (-x0[0] - np.sqrt(1 - 0.1**2 - 0.1**2)) / h
     assert links.q[sel][0] == pytest.approx(expect, abs=1e-6)
+
+
+def _brute_tunnels(grains, img):
+    """Tunnel links of spheres or spheroids by the exact segment-ellipsoid test: in coordinates
+    divided by the stretch the grain is a ball and the link a segment, which meets the ball iff
+    its distance from the centre is below the radius (links leaving along z are skipped, as the
+    tunnels are defined)."""
+    a = img.alpha.astype(bool)
+    h, org = img.voxel_size, np.asarray(img.origin)
+    s = np.asarray(grains.scale, float)
+    shifts = np.array([[sx * grains.lx, sy * grains.ly, 0.0] for sx in (-1, 0, 1)
+                       for sy in (-1, 0, 1)])
+    cen = (grains.centres[None, :, :] + shifts[:, None, :]).reshape(-1, 3) / s
+    rad = np.tile(grains.radii * grains.inflation, len(shifts))
+    pore = np.argwhere(a)
+    found = set()
+    for d in range(1, 19):
+        tgt = pore + C[d]
+        ok = (tgt[:, 2] >= 0) & (tgt[:, 2] < a.shape[2])
+        tgt = tgt % np.array(a.shape)
+        ok &= a[tuple(tgt.T)]
+        x0 = (org + (pore[ok] + 0.5) * h) / s
+        b = C[d] * h / s
+        for lo in range(0, len(x0), 2000):
+            x = x0[lo:lo + 2000]
+            w = cen[None, :, :] - x[:, None, :]
+            t = np.clip(w @ b / (b @ b), 0.0, 1.0)
+            dist = np.linalg.norm(w - t[:, :, None] * b, axis=2)
+            hit = np.flatnonzero((dist < rad[None, :]).any(axis=1))
+            for v in np.ravel_multi_index(tuple(pore[ok][lo + hit].T), a.shape):
+                found.add((int(v), d))
+    return found
+
+
+@pytest.mark.parametrize("mappings", [[], [Stretch(1.0, 1.0, 1.4)]], ids=["spheres", "stretched"])
+def test_tunnel_links_match_brute_force(mappings):
+    # pore-to-pore links through a grain: the same set as the exact segment-ellipsoid test, and
+    # the q of their first entry as the sampled path's (reference step 2.5e-4 of the link)
+    grains = map_grains(_bed(5), mappings, seed=2)
+    img = void_indicator(grains, voxel_size=0.3,
+                         region=((0, 0, 0.6), (6.0, 6.0, grains.top() - 0.6)))
+    links = wall_distances(grains, img)
+    tun = np.flatnonzero(links.tunnel)
+    got = {(int(links.node[p]), int(links.direction[p])) for p in tun}
+    assert len(got) > 50
+    assert got == _brute_tunnels(grains, img)
+    for p in tun[:: max(1, len(tun) // 40)]:
+        ref = _naive_q(grains, img, links.node[p], int(links.direction[p]), links.boundary)
+        assert ref - 3e-4 <= links.q[p] <= ref + 1e-6, (p, links.q[p], ref)
+    # without tunnels: the boundary links alone, with the same q
+    plain = wall_distances(grains, img, tunnels=False)
+    assert plain.n_links == links.n_links - len(tun)
+    assert np.array_equal(plain.q, links.q[~links.tunnel])

@@ -90,15 +90,17 @@ def sphere_drag(k: float, alpha: np.ndarray) -> tuple[float, float]:
 
 
 # ------------------------------------------------------------------ exact wall fractions
-def periodic_links(alpha: np.ndarray, entry):
+def periodic_links(alpha: np.ndarray, entry, tunnels: bool = False):
     """Boundary links of a fully periodic image with wall fractions from ``entry(x, c)``: the
     first t in (0, 1] at which the segment from voxel centre x (voxel units) along c meets the
-    solid.  Returns an object with ``node``, ``direction``, ``q``, ``shape``, ``boundary``."""
+    solid.  Returns an object with ``node``, ``direction``, ``q``, ``shape``, ``boundary`` and
+    ``tunnel``; with ``tunnels`` the pore-to-pore links whose segment meets the solid
+    (``entry`` <= 1) are listed too, flagged in ``tunnel``."""
     from types import SimpleNamespace
 
     from sedflow.lbm.lattice import C
 
-    node, d, q = [], [], []
+    node, d, q, tun = [], [], [], []
     shape = np.array(alpha.shape)
     pore = alpha.astype(bool)
     for dd in range(1, 19):
@@ -110,11 +112,20 @@ def periodic_links(alpha: np.ndarray, entry):
             node.append(flat)
             d.append(dd)
             q.append(min(t, 1.0))
+            tun.append(False)
+        for flat in np.flatnonzero(pore & (tgt == 1)) if tunnels else ():
+            x = np.array(np.unravel_index(flat, alpha.shape)) + 0.5
+            t = entry(x, C[dd].astype(float))
+            if t <= 1.0:
+                node.append(flat)
+                d.append(dd)
+                q.append(t)
+                tun.append(True)
     order = np.lexsort((d, node))
     return SimpleNamespace(node=np.asarray(node, np.int64)[order],
                            direction=np.asarray(d, np.uint8)[order],
                            q=np.asarray(q, np.float64)[order], shape=tuple(shape),
-                           boundary=("periodic",) * 3)
+                           boundary=("periodic",) * 3, tunnel=np.asarray(tun, bool)[order])
 
 
 def ball_entry(centres, radius):
@@ -134,12 +145,13 @@ def ball_entry(centres, radius):
     return entry
 
 
-def sphere_cell_links(cell: int, radius: float, centre):
-    """One-sphere periodic cell (voxel-centre rule) and its exact wall fractions."""
+def sphere_cell_links(cell: int, radius: float, centre, tunnels: bool = False):
+    """One-sphere periodic cell (voxel-centre rule) and its exact wall fractions (with
+    ``tunnels``: also the pore-to-pore links through the sphere)."""
     c = np.asarray(centre, float)
     img = sphere_cell(cell, radius, c)
     shifts = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)])
-    return img, periodic_links(img, ball_entry(c + cell * shifts, radius))
+    return img, periodic_links(img, ball_entry(c + cell * shifts, radius), tunnels=tunnels)
 
 
 def pipe(side: int, radius: float, centre=None):

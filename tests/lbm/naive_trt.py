@@ -15,7 +15,10 @@ Scheme (lattice units, rho0 = 1, uniform body-force density ``F``)::
     f_q(x + c_q) = ft_q(x)                                 (periodic wrap on every axis)
     link x -> x + c_d cut by a wall at x + delta c_d (x + c_d solid), qb = OPP[d]:
     f_qb(x) = ft_d(x) + kappa [ft_d(x - c_d) - ft_qb(x)],  kappa = (1 - 2 delta)/(1 + 2 delta)
-      (Ginzburg's CLI) if x - c_d is fluid, else f_qb(x) = ft_d(x) (halfway bounce-back).
+      (Ginzburg's CLI) if x - c_d is fluid and the link x - c_d -> x is not cut, else
+      f_qb(x) = ft_d(x) (halfway bounce-back).
+    A link between two fluid nodes may be cut too (``cut``: a wall between them, e.g. a thin
+    solid cap); it then takes the same rule, and nothing streams along it.
 
 How the steady state is computed
 --------------------------------
@@ -110,8 +113,9 @@ def _kappa(delta):
     return (1.0 - 2.0 * delta) / (1.0 + 2.0 * delta)
 
 
-def _boundary_links(solid, delta):
-    """List of (x, d, delta, x_minus_cd_or_None) for every fluid x with x + c_d solid."""
+def _boundary_links(solid, delta, cut=frozenset()):
+    """List of (x, d, delta, x_minus_cd_or_None) for every fluid x with x + c_d solid or the
+    link (x, d) in ``cut`` (keys ``(ix, iy, iz, d)``, both directions listed)."""
     shape = solid.shape
     links = []
     seen = set()
@@ -119,7 +123,7 @@ def _boundary_links(solid, delta):
         x = tuple(int(i) for i in x)
         for d in range(1, _Q):
             xp = tuple((x[a] + C[d, a]) % shape[a] for a in range(3))
-            if not solid[xp]:
+            if not solid[xp] and (*x, d) not in cut:
                 continue
             if callable(delta):
                 dl = float(delta(x, d))
@@ -128,7 +132,7 @@ def _boundary_links(solid, delta):
             if not (0.0 < dl <= 1.0):
                 raise ValueError(f"wall fraction {dl} outside (0, 1] at link {x}, d={d}")
             xm = tuple((x[a] - C[d, a]) % shape[a] for a in range(3))
-            links.append((x, d, dl, None if solid[xm] else xm))
+            links.append((x, d, dl, None if solid[xm] or (*x, OPP[d]) in cut else xm))
             seen.add((*x, d))
     if not callable(delta):
         extra = set(delta) - seen
@@ -164,7 +168,7 @@ def _stream_matrix(solid, node_id, nf, links):
         for q in range(_Q):
             src = tuple((x[a] - C[q, a]) % shape[a] for a in range(3))
             r = q * nf + n
-            if not solid[src]:
+            if (x, q) not in bl:
                 entries = [(q * nf + node_id[src], 1.0)]
             else:
                 d, dl, xm = bl[(x, q)]
@@ -180,12 +184,14 @@ def _stream_matrix(solid, node_id, nf, links):
 
 
 def steady_state(solid, delta, force, tau=1.0, Lambda=3.0 / 16.0, picard=8, tol=1e-14,
-                 stokes=True):
+                 stokes=True, cut=frozenset()):
     """Exact discrete steady state (see the module docstring).
 
     ``solid``: (nx, ny, nz) bool.  ``delta``: dict ``(ix, iy, iz, d) -> wall fraction`` for
     boundary links (d points from the fluid node to the solid one; missing links -> 0.5), or a
     callable ``(x_index_tuple, d) -> delta``.  ``force``: body-force density 3-vector.
+    ``cut``: links ``(ix, iy, iz, d)`` between two fluid nodes that a wall crosses (both
+    directions listed; their fractions in ``delta``).
 
     Returns a dict with ``f`` (19, nx, ny, nz; NaN at solid), ``u`` (3, ...; 0 at solid), ``rho``
     (NaN at solid), ``mean_u`` (sum of u over fluid nodes / all nodes), ``k`` (nu mean_u.F/|F|^2),
@@ -205,7 +211,10 @@ def steady_state(solid, delta, force, tau=1.0, Lambda=3.0 / 16.0, picard=8, tol=
     nf = int(fluid.sum())
     node_id = -np.ones(solid.shape, dtype=np.int64)
     node_id[fluid] = np.arange(nf)
-    links = _boundary_links(solid, delta if callable(delta) else dict(delta))
+    cut = frozenset(cut)
+    if any((*((np.array(k[:3]) + C[k[3]]) % solid.shape), OPP[k[3]]) not in cut for k in cut):
+        raise ValueError("cut: every cut link must be listed from both ends")
+    links = _boundary_links(solid, delta if callable(delta) else dict(delta), cut)
 
     # collision: g -> K g + s(force, u_frozen), K force-free (from unit vectors, one node)
     K = collide_dev(np.eye(_Q), np.zeros(3), tau, taum, np.zeros((3, _Q)))

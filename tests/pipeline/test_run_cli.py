@@ -36,7 +36,7 @@ def reference_k(quick_run):
     out, _ = quick_run
     vox = next(out.glob("voxels-*.h5"))
     image, walls = load_voxels(vox), load_walls(vox)
-    assert walls is not None
+    assert walls is not None and walls.n_tunnel > 0  # the tunnel links, through the file
     kw = dict(boundary=tuple("periodic" if p else "mirror" for p in image.periodic),
               dtype="float64", tol=1e-8, progress=False)
     ks = {scheme: permeability(image.alpha, image.voxel_size, "z", walls=w, **kw)

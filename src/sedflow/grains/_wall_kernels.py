@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ._voxel_kernels import _inside
@@ -221,3 +222,74 @@ def wall_fractions(qlink, dirs, ptr, shape, cvec, kind, slab_edges, slab_ptr, sl
                                 qlink[p], i, j, k, dirs[p], cvec, kind, shape, cx, cy, cz, g,
                                 R, s_lo[g], s_hi[g], lo, h, scale, has_trig, trig_after, trig_c,
                                 trig_omega, trig_a, trig_phase)
+
+
+@njit(cache=True, nogil=True)
+def tunnel_mask(alpha, mask, cvec, kind, slab_edges, slab_ptr, slab_img, img_c, img_g, radius,
+                s_lo, s_hi, lo, h, scale, has_trig, trig_after, trig_c, trig_omega, trig_a,
+                trig_phase, s0, s1):  # pragma: no cover - compiled
+    """Set bit ``d`` of ``mask[i, j, k]`` for every *tunnel link*: a link from a pore voxel
+    centre to another pore voxel centre (wrapped along periodic axes) whose segment enters a
+    grain image of the x slabs ``s0 .. s1`` (a cap or a contact between the two centres).
+
+    Links that leave the image along a mirror or walls axis are not tested (the fold and the
+    appended wall make them boundary links or mirror links). Race freedom as in
+    :func:`wall_fractions`: a slab's thread writes only the voxels of its slab.
+    """
+    nx, ny, nz = alpha.shape
+    shape = (nx, ny, nz)
+    for s in range(s0, s1):
+        xa = slab_edges[s]
+        xb = slab_edges[s + 1]
+        for t in range(slab_ptr[s], slab_ptr[s + 1]):
+            m = slab_img[t]
+            g = img_g[m]
+            R = radius[g]
+            cx, cy, cz = img_c[m, 0], img_c[m, 1], img_c[m, 2]
+            r_out = R * s_hi[g]
+            # both ends of a link that meets the grain lie within one voxel of its bounding box
+            i0 = max(xa, int(math.ceil((cx - r_out * scale[0] - lo[0]) / h - 0.5)) - 1)
+            i1 = min(xb - 1, int(math.floor((cx + r_out * scale[0] - lo[0]) / h - 0.5)) + 1)
+            j0 = max(0, int(math.ceil((cy - r_out * scale[1] - lo[1]) / h - 0.5)) - 1)
+            j1 = min(ny - 1, int(math.floor((cy + r_out * scale[1] - lo[1]) / h - 0.5)) + 1)
+            k0 = max(0, int(math.ceil((cz - r_out * scale[2] - lo[2]) / h - 0.5)) - 1)
+            k1 = min(nz - 1, int(math.floor((cz + r_out * scale[2] - lo[2]) / h - 0.5)) + 1)
+            # quick rejection in the unstretched frame, where the grain lies inside the ball of
+            # radius r_out: the voxel centre must be within r_out + one diagonal link of it, and
+            # the link's segment must come within r_out of the centre
+            sx, sy, sz = scale[0], scale[1], scale[2]
+            reach = r_out + 1.4142135623730951 * h / min(sx, sy, sz)
+            for i in range(i0, i1 + 1):
+                ux = (lo[0] + (i + 0.5) * h - cx) / sx
+                for j in range(j0, j1 + 1):
+                    uy = (lo[1] + (j + 0.5) * h - cy) / sy
+                    for k in range(k0, k1 + 1):
+                        if alpha[i, j, k] == 0:
+                            continue
+                        uz = (lo[2] + (k + 0.5) * h - cz) / sz
+                        if ux * ux + uy * uy + uz * uz > reach * reach:
+                            continue
+                        for d in range(1, 19):
+                            if mask[i, j, k] & (1 << d):
+                                continue
+                            bx, by, bz = cvec[d, 0] * h / sx, cvec[d, 1] * h / sy, \
+                                cvec[d, 2] * h / sz
+                            tb = -(ux * bx + uy * by + uz * bz) / (bx * bx + by * by + bz * bz)
+                            tb = min(max(tb, 0.0), 1.0)
+                            mx, my, mz = ux + tb * bx, uy + tb * by, uz + tb * bz
+                            if mx * mx + my * my + mz * mz >= r_out * r_out:
+                                continue
+                            idx = (i + cvec[d, 0], j + cvec[d, 1], k + cvec[d, 2])
+                            inside = True
+                            for a in range(3):
+                                if (idx[a] < 0 or idx[a] >= shape[a]) and kind[a] != 0:
+                                    inside = False
+                            if not inside or _target_solid(alpha, i, j, k, cvec[d, 0],
+                                                           cvec[d, 1], cvec[d, 2], kind):
+                                continue
+                            q = _link_grain(2.0, i, j, k, d, cvec, kind, shape, cx, cy, cz, g,
+                                            R, s_lo[g], s_hi[g], lo, h, scale, has_trig,
+                                            trig_after, trig_c, trig_omega, trig_a,
+                                            trig_phase)
+                            if q <= 1.0:
+                                mask[i, j, k] |= np.uint32(1 << d)

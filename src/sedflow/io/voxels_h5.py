@@ -17,7 +17,9 @@ dataset             dtype, shape    meaning
 Optional subgroup ``/voxels/walls`` (the exact wall fractions, :class:`~sedflow.grains.WallLinks`):
 datasets ``node`` (i4/i8, flat voxel index of the pore voxel), ``direction`` (u1, D3Q19 direction
 towards the wall, order of :mod:`sedflow.lbm.lattice`), ``q`` (f4, fraction of the link at the
-grain surface), all gzip-compressed; attributes ``boundary`` (comma-separated face treatment per
+grain surface), ``tunnel`` (u1, 1 where the link ends in a pore voxel and passes through a
+grain, :mod:`sedflow.grains.walls`; absent in files written before tunnel links), all
+gzip-compressed; attributes ``boundary`` (comma-separated face treatment per
 axis) and ``provenance`` (JSON).
 
 Group attributes: ``voxel_size`` [m], ``origin`` (3,) [m] (corner of voxel 0), ``shape``,
@@ -95,6 +97,8 @@ def save_voxels(image, path: str | Path, config: dict | None = None,
             w = g.create_group("walls")
             for name in ("node", "direction", "q"):
                 store(w, name, getattr(walls, name), compress=True)
+            if walls.tunnel is not None:
+                store(w, "tunnel", walls.tunnel.astype(np.uint8), compress=True)
             w.attrs["boundary"] = ",".join(walls.boundary)
             w.attrs["provenance"] = json.dumps(walls.provenance, default=str)
     return path
@@ -113,7 +117,8 @@ def load_walls(path: str | Path):
         return WallLinks(node=w["node"][:], direction=w["direction"][:], q=w["q"][:],
                          shape=tuple(int(v) for v in g.attrs["shape"]),
                          boundary=tuple(str(w.attrs["boundary"]).split(",")),
-                         provenance=json.loads(w.attrs["provenance"]))
+                         provenance=json.loads(w.attrs["provenance"]),
+                         tunnel=w["tunnel"][:].astype(bool) if "tunnel" in w else None)
 
 
 def load_voxels(path: str | Path):

@@ -16,6 +16,10 @@ two-sided links under the parabolic gap rule; a second node across a symmetry pl
 partner, the velocity reflected).  Links into pore voxels removed by the percolation filter
 have no wall fraction and stay halfway (their wall is taken midway by a gap rule on the other side).
 
+Tunnel links (``walls.tunnel``: a link between two pore nodes that passes through a grain,
+:mod:`sedflow.grains.walls`) are closed here: their AA entries become bounce-back entries, at
+both ends, and they take the wall rules like every other wall link.
+
 The same record carries the links that cross a symmetry plane (a mirrored axis solved on the
 image alone, :func:`sedflow.lbm.sparse.plane_links`) and turns them, per force direction, into
 the sign-reversal offsets of the kernels.
@@ -58,6 +62,7 @@ class DomainWalls:
     n_interpolated: int
     n_fallback_no_second_node: int
     n_fallback_no_distance: int
+    n_tunnel: int = 0  # links closed by the wall data (pore to pore through a grain)
     planes: np.ndarray | None = None  # (P, 3) int64 rows (i, q, mask) of plane-crossing links
     aa: np.ndarray | None = None  # the address table (to find the owners of the plane slots)
     gaps: _gaps.GapLinks | None = None  # two-sided links (parabolic gap rule), per node
@@ -126,6 +131,7 @@ class DomainWalls:
             "n_fallback_links": self.n_fallback,
             "n_fallback_no_second_node": self.n_fallback_no_second_node,
             "n_fallback_no_distance": self.n_fallback_no_distance,
+            "n_tunnel_links": self.n_tunnel,
         }
 
 
@@ -149,6 +155,20 @@ def _is_bounce_back(aa: np.ndarray, n: int, q: np.ndarray, i: np.ndarray,
     return own
 
 
+def _count_bounce_back(aa: np.ndarray, n: int, planes: np.ndarray) -> int:
+    """Bounce-back links of the domain: own-slot AA entries that are not plane normals."""
+    n_bb = 0
+    own = np.arange(n, dtype=aa.dtype)
+    for q in range(1, Q):
+        own += n  # q * n + i, in the table's own dtype (no int64 copies of the rows)
+        n_bb += int(np.count_nonzero(aa[q - 1] == own))
+    if len(planes):
+        normal = aa[planes[:, 1] - 1, planes[:, 0]].astype(np.int64) == (
+            planes[:, 1] * n + planes[:, 0])
+        n_bb -= int(np.count_nonzero(normal))
+    return n_bb
+
+
 def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
                  planes=None, gap_scheme: str = "halfway",
                  link_scheme: str = "cli", tau: float = 1.0) -> DomainWalls:
@@ -161,7 +181,8 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
     boundary : 3 of periodic / mirror / walls (as given to the solver)
     domain_shape : 3 ints, after :func:`~sedflow.lbm.sparse.prepare_domain`
     nodes : (n,) flat domain indices of the pore nodes
-    aa : (18, n) AA address table
+    aa : (18, n) AA address table; the entries of tunnel links (``walls.tunnel``: pore to
+        pore through a grain) are turned into bounce-back entries in place
     dtype : storage precision of the coefficients
     planes : (P, 3) int64 or None
         Links across symmetry planes (:func:`sedflow.lbm.sparse.plane_links`); a mirrored axis
@@ -185,18 +206,9 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
     planes = np.zeros((0, 3), np.int64) if planes is None else np.asarray(planes, np.int64)
     plane_order = np.argsort(planes[:, 1] * n + planes[:, 0], kind="stable")
     plane_keys = (planes[:, 1] * n + planes[:, 0])[plane_order]
-    # every bounce-back link of the domain (own-slot entries that are not plane normals)
-    n_bb = 0
-    own = np.arange(n, dtype=aa.dtype)
-    for q in range(1, Q):
-        own += n  # q * n + i, in the table's own dtype (no int64 copies of the rows)
-        n_bb += int(np.count_nonzero(aa[q - 1] == own))
-    if len(planes):
-        normal = aa[planes[:, 1] - 1, planes[:, 0]].astype(np.int64) == (
-            planes[:, 1] * n + planes[:, 0])
-        n_bb -= int(np.count_nonzero(normal))
     extra = dict(planes=planes, aa=aa)
     if walls is None or len(walls.node) == 0:
+        n_bb = _count_bounce_back(aa, n, planes)
         empty = (np.zeros(nblk + 1, np.int64), np.zeros(0, np.uint16), np.zeros(0, np.uint16),
                  np.zeros(0, dtype))
         return DomainWalls(*empty, n_bb, 0, 0, 0 if walls is None else n_bb, **extra)
@@ -219,7 +231,9 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
     itype = np.int32 if n < 2**31 else np.int64
     index_map = np.full(int(np.prod(domain_shape)), -1, dtype=itype)
     index_map[nodes] = np.arange(n, dtype=itype)
-    ii, dd, qq = [], [], []
+    tun = getattr(walls, "tunnel", None)
+    tun = np.zeros(len(q), bool) if tun is None else np.asarray(tun, bool)
+    ii, dd, qq, tt = [], [], [], []
     for ci, cd in copies:
         flat = np.ravel_multi_index(tuple(ci), tuple(domain_shape))
         node = index_map[flat]
@@ -227,15 +241,22 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
         ii.append(node[keep])
         dd.append(cd[keep])
         qq.append(q[keep])
+        tt.append(tun[keep])
     i = np.concatenate(ii)
     dwall = np.concatenate(dd)
     qw = np.concatenate(qq)
     qin = OPP[dwall]  # the population that comes off the wall
     bounced = _is_bounce_back(aa, n, qin, i, plane_keys)
+    # tunnel links (pore to pore through a grain): cut the lattice line, both ends are listed
+    cut = ~bounced & np.concatenate(tt)
+    aa[qin[cut] - 1, i[cut]] = (qin[cut].astype(np.int64) * n + i[cut]).astype(aa.dtype)
+    n_tunnel = int(np.count_nonzero(cut))
+    bounced |= cut
     if not np.all(bounced):
         bad = int(np.count_nonzero(~bounced))
         raise ValueError(f"walls: {bad} wall links end in a pore node of the domain: the wall "
                          "fractions were computed for another image or face treatment")
+    n_bb = _count_bounce_back(aa, n, planes)
     # the second fluid node x_i - c_d must exist (its population d streams into i)
     second = ~_is_bounce_back(aa, n, dwall, i, plane_keys)
     n_no_second = int(np.count_nonzero(~second))
@@ -284,6 +305,7 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
         n_boundary=n_bb,
         n_interpolated=int(len(i)),
         n_fallback_no_second_node=n_no_second,
+        n_tunnel=n_tunnel,
         n_fallback_no_distance=n_bb - int(len(i)) - n_no_second
         - (0 if gap_links is None else gap_links.n_links) - (0 if grad is None else grad.n_links),
         gaps=gap_links,

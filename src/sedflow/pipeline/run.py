@@ -159,6 +159,8 @@ def _stage_voxels(cfg, result, hashes, resolved, force, timing):
                      force)
     if cached is not None:
         image, walls = cached
+        if walls is not None and walls.tunnel is None:
+            walls = None  # written before the tunnel links: recomputed, and the file rewritten
         result.reused["voxels"] = True
     else:
         v = cfg.voxels
