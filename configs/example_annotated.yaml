@@ -41,6 +41,15 @@ mapping:                 # stage 2a: grain mappings, applied in this order (each
       phase: [0.0, 6.283185307179586]           # per-grain phase [rad]; [0, 0] = printed form
   - inflate: {factor: 1.05}                     # radius x factor (pressure solution, Fig. 10a)
 
+# cement:                # stage 1b, optional: crystals grown by DLA in the pores (sedflow.cement,
+#                        # docs/cement.md); not with trigonometric or inflate mappings
+#   fraction: 0.10       # cement volume / pore volume of the walkers' slab, (0, 0.5]
+#   radius: 0.5          # crystal radius [median radii R50], (0, 1]; at least one voxel
+#   sticking_probability: 1.0  # per contact: 1 diffusion limited; small: reaction limited
+#   nucleation_density: null   # sites per R50^2 of grain surface; null: every grain is sticky
+#   margin: 2.0          # the slab: the voxel region's heights +- margin [R50], within the bed
+#   progress: null       # progress bar: null = only in a terminal
+
 voxels:                  # stage 2b: the void indicator alpha (1 pore, 0 grain, eq. 8)
   voxels_per_radius: 4   # voxels per median radius R50 (or give voxel_size [m] instead)
   # voxel_size: 2.5e-5

@@ -25,13 +25,14 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 #: does not import numba, scipy or pydantic
 _PUBLIC = {
     "Box": "deposition", "Packing": "deposition", "deposit": "deposition",
+    "Cement": "cement", "cemented_grains": "cement", "grow_cement": "cement",
     "Grading": "grading",
     "Grains": "grains", "VoxelImage": "grains", "WallLinks": "grains", "map_grains": "grains",
     "void_indicator": "grains", "wall_distances": "grains",
     "load_flow": "io.flow_h5", "save_flow": "io.flow_h5",
     "load_packing": "io.hdf5", "save_packing": "io.hdf5",
     "load_grains": "io.voxels_h5", "load_voxels": "io.voxels_h5", "save_grains": "io.voxels_h5",
-    "save_voxels": "io.voxels_h5",
+    "save_voxels": "io.voxels_h5", "load_cement": "io.cement_h5", "save_cement": "io.cement_h5",
     "FlowResult": "lbm", "permeability": "lbm",
     "load_config": "pipeline.config", "run": "pipeline.run",
 }

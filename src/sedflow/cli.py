@@ -27,6 +27,9 @@ def _print_summary(res) -> None:
         ("max contacts M (exact / gap)", f"{p['max_contacts_exact']} / {p['max_contacts_gap']}"),
         ("deposition rate [grains/s]", f"{p['grains_per_s']:.4g}"),
     ]
+    from .report import cement_rows
+
+    rows += cement_rows(s)
     if "voxels" in s:
         v = s["voxels"]
         rows.append(("voxels", "x".join(map(str, v["shape"])) + f" @ {v['voxel_size_m']:.3g} m"))

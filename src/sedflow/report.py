@@ -210,7 +210,12 @@ def write_report(result, grading) -> Path:
     if result.image is not None:
         from .grains.characterize import render_pore_space, save_cross_sections
 
-        for p in save_cross_sections(result.image, out, prefix="section"):
+        mask = None
+        if getattr(result, "cement", None) is not None and result.grains is not None:
+            from .cement import cement_mask
+
+            mask = cement_mask(result.grains, result.image)
+        for p in save_cross_sections(result.image, out, prefix="section", cement=mask):
             figs.append((f"Cross-section {p.stem.removeprefix('section_')}", p))
         ps = result.summary.get("characterization", {}).get("pore_size")
         if ps and ps.get("diameters_m"):
@@ -305,6 +310,7 @@ def _summary_rows(s: dict) -> list[tuple[str, str]]:
                                            f"{p['coordination_gap']:.3f}"),
             ("max contacts M exact / gap", f"{p['max_contacts_exact']} / "
                                            f"{p['max_contacts_gap']}")]
+    rows += cement_rows(s)
     if "voxels" in s:
         v = s["voxels"]
         rows += [("voxels", "x".join(map(str, v["shape"])) + f" @ {v['voxel_size_m']:.3g} m"),
@@ -336,6 +342,22 @@ def _summary_rows(s: dict) -> list[tuple[str, str]]:
                  ("boundaries", str(f.get("boundary_note", "")))]
     rows += [(k, f"{v:.2f} s") for k, v in s.get("timing", {}).items()]
     return rows
+
+
+def cement_rows(s: dict) -> list[tuple[str, str]]:
+    """Summary rows of the cementation stage (none without one)."""
+    c = s.get("cement")
+    if not c:
+        return []
+    how = (f"p = {c['sticking_probability']:g}" + (
+        f", {c['n_nucleation_sites']} nucleation sites" if c.get("nucleation_density_per_m2")
+        else ""))
+    return [("cement crystals", f"{c['n_crystals']:,} of radius {c['radius_m']:.3g} m "
+                                f"({c['radius_median_radii']:.3g} R50), {how}"),
+            ("cement / pore volume", f"{c['fraction_of_pore_volume']:.4f}"),
+            ("porosity before / after cement (exact, slab)",
+             f"{c['porosity_slab_before']:.4f} / {c['porosity_slab_after']:.4f}"),
+            ("cementation rate [crystals/s]", f"{c['crystals_per_s']:.4g}")]
 
 
 def wall_scheme_text(f: dict) -> str:

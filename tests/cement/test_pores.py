@@ -65,7 +65,7 @@ def test_crystals_touch_and_never_overlap(bed, p):
     assert cem.n_crystals > 500
     dg, dc = _gaps(bed, cem)
     a = cem.radius
-    # contact tolerance: round-off of the contact point (measured below 1e-12 a)
+    # contact tolerance: the round-off of the contact point
     assert dg.min() > -1e-9 * a and dc.min() > -1e-9 * a
     # every crystal touches what it stuck to: a grain or an earlier (or later) crystal
     assert np.all(np.minimum(dg, dc) < 1e-9 * a)

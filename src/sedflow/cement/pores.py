@@ -33,7 +33,7 @@ from .._progress import bar as progress_bar
 from .._progress import show_progress
 from . import _pore_kernels as K
 
-__all__ = ["Cement", "grow_cement"]
+__all__ = ["Cement", "cement_mask", "cemented_grains", "grow_cement"]
 
 #: walker moves per kernel call (progress and Ctrl-C granularity; whole walkers only)
 BATCH_MOVES = 2_000_000
@@ -226,6 +226,9 @@ def grow_cement(packing, fraction: float, radius: float, sticking_probability: f
         count = K.nucleation_sites(pos, count, n_sites, a, rng, gc, gr, gidx,
                                    np.cumsum(area), gptr, glist, glo, gh, gdims, cap, head,
                                    nxt, clo, ch, cdims, box, periodic, stats)
+    args = (a, float(sticking_probability), nucleation_density is None, s_min, cap, rng, gc, gr,
+            gptr, glist, glo, gh, gdims, head, nxt, clo, ch, cdims, box, periodic, stats)
+    K.grow_in_pores(pos, count, count, *args, 1, 1)  # compiles (or loads) without walking
     bar = progress_bar(total=n_target, initial=count, unit="crystal", desc="cementation") \
         if show_progress(progress) else None
     t0 = time.perf_counter()
@@ -233,10 +236,8 @@ def grow_cement(packing, fraction: float, radius: float, sticking_probability: f
         with StopFlag() as flag:
             while count < n_target:
                 before = count
-                count = K.grow_in_pores(pos, count, n_target, a, float(sticking_probability),
-                                        nucleation_density is None, s_min, cap, rng, gc, gr,
-                                        gptr, glist, glo, gh, gdims, head, nxt, clo, ch, cdims,
-                                        box, periodic, stats, BATCH_MOVES, WALKER_MOVES)
+                count = K.grow_in_pores(pos, count, n_target, *args, BATCH_MOVES,
+                                        WALKER_MOVES)
                 if bar is not None:
                     bar.update(count - before)
                 flag.check()
@@ -261,6 +262,56 @@ def grow_cement(packing, fraction: float, radius: float, sticking_probability: f
                   float(sticking_probability),
                   None if nucleation_density is None else float(nucleation_density), int(seed),
                   st)
+
+
+def cemented_grains(grains, cement: Cement):
+    """The analytic grains with the crystals appended as spheres (the last ``n_crystals`` rows),
+    so that the void indicator, the exact wall distances and the exports see the cement.
+
+    The crystals were grown on the settled spheres: a stretch maps them with the grains (an
+    affine map keeps the contacts); an inflation or a trigonometric map would make the grains
+    overlap the crystals, and is refused.
+    """
+    import dataclasses
+
+    if grains.has_trig or grains.inflation != 1.0:
+        raise ValueError("cement: the crystals are grown on the settled spheres; a trigonometric "
+                         "map or an inflation of the grains would overlap them (use a stretch "
+                         "only, or no mapping)")
+    n = cement.n_crystals
+    j = grains.trig_c.shape[1]
+    return dataclasses.replace(
+        grains,
+        centres=np.concatenate([grains.centres, cement.centres * grains.scale[None, :]]),
+        radii=np.concatenate([grains.radii, cement.radii]),
+        trig_c=np.concatenate([grains.trig_c, np.zeros((n, j))]),
+        trig_omega=np.concatenate([grains.trig_omega, np.zeros((n, j), np.int64)]),
+        trig_a=np.concatenate([grains.trig_a, np.zeros(n, np.int64)]),
+        trig_phase=np.concatenate([grains.trig_phase, np.zeros(n)]),
+        n_crystals=grains.n_crystals + n)
+
+
+def cement_mask(grains, image) -> np.ndarray | None:
+    """Voxels of ``image`` whose centre lies in a crystal of ``grains`` (the last
+    ``grains.n_crystals`` spheres), by the image's own rule; None without crystals or when the
+    crystals' grid does not come out as the image's."""
+    import dataclasses
+
+    from ..grains import void_indicator
+
+    n = grains.n_crystals
+    if n == 0:
+        return None
+    only = dataclasses.replace(
+        grains, centres=grains.centres[-n:], radii=grains.radii[-n:],
+        trig_c=grains.trig_c[-n:], trig_omega=grains.trig_omega[-n:], trig_a=grains.trig_a[-n:],
+        trig_phase=grains.trig_phase[-n:], n_crystals=0)
+    lo, hi = image.bounds
+    img = void_indicator(only, voxel_size=image.voxel_size,
+                         region=(tuple(float(v) for v in lo), tuple(float(v) for v in hi)))
+    if img.shape != image.shape:
+        return None
+    return img.alpha == 0
 
 
 def _fraction_in_box(centres, radii, box):

@@ -282,11 +282,13 @@ def connectivity(image: VoxelImage, pore_connectivity: int = 6) -> Connectivity:
 # ---------------------------------------------------------------------------------- pictures
 def save_cross_sections(image: VoxelImage, out_dir: str | Path, z: float | None = None,
                         x: float | None = None, prefix: str = "section",
-                        dpi: int = 150) -> list[Path]:
+                        dpi: int = 150, cement: np.ndarray | None = None) -> list[Path]:
     """Horizontal (z = const) and vertical (x = const) cross-sections as PNG (Figures 5-7).
 
     ``z``, ``x`` are plane positions [m] (default: the middle of the image). Grains are
-    drawn black, pores white; axes in millimetres. Returns the written paths.
+    drawn black, pores white; ``cement`` (a boolean mask of the image's shape, e.g.
+    :func:`sedflow.cement.cement_mask`) in orange; axes in millimetres. Returns the written
+    paths.
     """
     _need("matplotlib")
     import matplotlib
@@ -307,12 +309,16 @@ def save_cross_sections(image: VoxelImage, out_dir: str | Path, z: float | None 
         ext = [lo[ax_a] * 1e3, hi[ax_a] * 1e3, lo[ax_b] * 1e3, hi[ax_b] * 1e3]
         fig, ax = plt.subplots(figsize=(6, 6 * (hi[ax_b] - lo[ax_b]) / (hi[ax_a] - lo[ax_a])
                                         + 0.8))
-        ax.imshow(sl.T, origin="lower", cmap="gray", vmin=0, vmax=1, extent=ext,
-                  interpolation="nearest")
+        rgb = np.repeat(sl.T[:, :, None].astype(float), 3, axis=2)  # white pore, black grain
+        if cement is not None:
+            rgb[np.take(cement, k, axis=axis).T] = (0.93, 0.55, 0.13)
+        ax.imshow(rgb, origin="lower", extent=ext, interpolation="nearest")
         ax.set_xlabel(f"{'xyz'[ax_a]} [mm]")
         ax.set_ylabel(f"{'xyz'[ax_b]} [mm]")
+        share = "" if cement is None else \
+            f", cement orange: {np.take(cement, k, axis=axis).mean():.3f}"
         ax.set_title(f"{name} section {'xyz'[axis]} = {(lo[axis] + (k + 0.5) * h) * 1e3:.2f} mm"
-                     f" (porosity {sl.mean():.3f})")
+                     f" (porosity {sl.mean():.3f}{share})")
         path = out_dir / f"{prefix}_{name}.png"
         fig.savefig(path, dpi=dpi, bbox_inches="tight")
         plt.close(fig)

@@ -277,6 +277,9 @@ class Grains:
         Seed of the per-grain parameters.
     source : dict
         Provenance of the packing (seed, grading, config).
+    n_crystals : int
+        Cement crystals appended after the settled grains (the last rows; spheres of one
+        radius, :func:`sedflow.cement.cemented_grains`); not counted in :meth:`median_radius`.
     """
 
     centres: np.ndarray
@@ -296,6 +299,7 @@ class Grains:
     chain: tuple
     seed: int | None
     source: dict
+    n_crystals: int = 0
 
     def __repr__(self) -> str:
         from .._repr import text_line
@@ -342,8 +346,9 @@ class Grains:
         return float((self.centres[:, 2] + self.extents()[:, 2]).max())
 
     def median_radius(self) -> float:
-        """Median radius R50 of the settled spheres [m] (before the mappings)."""
-        return float(np.median(self.radii))
+        """Median radius R50 of the settled spheres [m] (before the mappings; cement crystals
+        not counted)."""
+        return float(np.median(self.radii[: self.n_grains - self.n_crystals]))
 
     def volumes(self) -> np.ndarray:
         """(N,) exact volume of each grain [m^3] (overlaps not removed).

@@ -155,6 +155,10 @@ def grains_of_image(packing_path: Path, image):
     from .hdf5 import load_packing
 
     pk = load_packing(packing_path)
+    if image.provenance.get("n_crystals", 0):
+        raise ValueError("source: these voxels hold cement crystals, which the packing does not; "
+                         "exact surfaces of a cemented image are not rebuilt from its packing "
+                         "yet: use --surface voxel")
     made_from = image.provenance.get("source") or {}
     this = {"packing_seed": int(pk.seed), "grading": pk.grading, "n_grains": pk.n_grains,
             "box": [pk.box.lx, pk.box.ly, pk.box.boundary], "config": pk.config}

@@ -163,6 +163,7 @@ def save_grains(grains, path: str | Path, config: dict | None = None) -> Path:
         g.attrs["chain"] = json.dumps(list(grains.chain), default=float)
         g.attrs["source"] = json.dumps(grains.source, default=str)
         g.attrs["grains_seed"] = -1 if grains.seed is None else int(grains.seed)
+        g.attrs["n_crystals"] = int(grains.n_crystals)
     return path
 
 
@@ -186,4 +187,4 @@ def load_grains(path: str | Path):
             interior_hi=tuple(float(v) for v in a["interior_hi"]) if "interior_hi" in a
             else None,
             chain=tuple(json.loads(a["chain"])), seed=None if seed < 0 else seed,
-            source=json.loads(a["source"]))
+            source=json.loads(a["source"]), n_crystals=int(a.get("n_crystals", 0)))

@@ -184,6 +184,25 @@ class MappingStep(_Section):
         raise AssertionError("validated above")  # pragma: no cover
 
 
+class CementConfig(_Section):
+    """Cementation by crystal growth (DLA in the pores, :func:`sedflow.cement.grow_cement`).
+
+    ``fraction`` of the pore volume filled with crystals of ``radius`` (in median radii R50);
+    ``sticking_probability`` per contact; ``nucleation_density`` sites per R50^2 of grain
+    surface (null: every grain surface is sticky); the walkers' slab is the voxel region's
+    height range extended by ``margin`` R50 each way (within the bed).
+    """
+
+    fraction: Annotated[float, Field(gt=0, le=0.5)]
+    # 0.5 R50: 2 voxels at 4 voxels per R50; +3.3 % in k against 8 voxels per R50 on mixture D
+    # (grains' own +1.9 % included), against +8 % for crystals of 1 voxel (docs/cement.md)
+    radius: Annotated[float, Field(gt=0, le=1.0)] = 0.5
+    sticking_probability: Annotated[float, Field(gt=0, le=1.0)] = 1.0
+    nucleation_density: Positive | None = None
+    margin: Annotated[float, Field(ge=0)] = 2.0
+    progress: bool | None = None
+
+
 class VoxelConfig(_Section):
     """Stage 2: the void indicator on a voxel grid.
 
@@ -266,6 +285,7 @@ class RunConfig(_Section):
     grading: GradingConfig
     deposition: DepositionConfig
     mapping: list[MappingStep] = []
+    cement: CementConfig | None = None
     voxels: VoxelConfig | None = None
     flow: FlowConfig | None = None
     output: OutputConfig = OutputConfig()
@@ -294,6 +314,30 @@ class RunConfig(_Section):
                 f"flow.wall_scheme 'interpolated' needs voxels.supersample 1 (got "
                 f"{self.voxels.supersample}): the exact wall fractions use the voxel-centre rule; "
                 "use supersample: 1 or wall_scheme: halfway")
+        return self
+
+    @model_validator(mode="after")
+    def _cement_needs_spheres(self):
+        if self.cement is not None:
+            bad = [k for m in self.mapping for k in ("trigonometric", "inflate")
+                   if getattr(m, k) is not None]
+            if bad:
+                raise ValueError(f"cement: the crystals grow on the settled spheres, and the "
+                                 f"mapping {bad[0]!r} would make the grains overlap them; use "
+                                 "stretch only (or no mapping) with cement")
+            if self.voxels is None:
+                raise ValueError("cement: needs a voxels section (the crystals grow in the "
+                                 "height range of the voxel region)")
+            vpr = [self.voxels.voxels_per_radius] if self.voxels.voxel_size is None else []
+            if self.flow is not None and self.flow.resolutions and vpr:
+                vpr.append(min(self.flow.resolutions))
+            a_vox = self.cement.radius * min(vpr) if vpr else None
+            if a_vox is not None and a_vox < 1.0:
+                raise ValueError(
+                    f"cement.radius: {self.cement.radius} R50 is {a_vox:.2g} voxels at "
+                    f"{min(vpr):g} voxels per R50; crystals need a radius of at least "
+                    "one voxel (measured on mixture D: +8 % in k at 1 voxel, +3.3 % at 2, +0.4 % "
+                    "at 3; docs/cement.md): raise cement.radius or the voxels per R50")
         return self
 
     def section_dict(self, *names) -> dict:

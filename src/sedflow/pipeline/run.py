@@ -19,7 +19,7 @@ from .._interrupt import StopFlag
 from .config import RunConfig
 from .products import cached_product, run_folder_lock
 
-STAGES = ("packing", "voxels", "flow")
+STAGES = ("packing", "cement", "voxels", "flow")
 CACHE_VERSION = "2"  # 2: voxels products carry the exact wall fractions
 
 
@@ -41,6 +41,7 @@ class RunResult:
     flow: object = None
     grains: object = None
     walls: object = None
+    cement: object = None
 
 
 def stage_hashes(cfg: RunConfig) -> dict:
@@ -48,14 +49,21 @@ def stage_hashes(cfg: RunConfig) -> dict:
     dep = cfg.model_dump(mode="json")
     dep["deposition"].pop("progress", None)
     h_pack = _hash("packing", dep["grading"], dep["deposition"], cfg.seed)
-    h_vox = _hash("voxels", h_pack, dep["mapping"], dep["voxels"])
+    hashes = {"packing": h_pack}
+    upstream = h_pack
+    if cfg.cement is not None:
+        cem = dict(dep["cement"])
+        cem.pop("progress", None)
+        # the walkers' slab follows the voxel region, so the region is part of the product
+        upstream = hashes["cement"] = _hash("cement", h_pack, cem, dep["voxels"])
+    h_vox = _hash("voxels", upstream, dep["mapping"], dep["voxels"])
     flow = dict(dep["flow"] or {})
     flow.pop("progress", None)
     flow.pop("device", None)  # the same k on either device (tests/lbm/test_cuda.py)
     flow.pop("require_convergence", None)  # how the outcome is judged, not what is computed
     h_flow = _hash("flow", h_vox, flow)
     # the report is not a cached product: it is remade on every run
-    return {"packing": h_pack, "voxels": h_vox, "flow": h_flow}
+    return {**hashes, "voxels": h_vox, "flow": h_flow}
 
 
 def _deposition_args(cfg: RunConfig, grading):
@@ -130,7 +138,11 @@ def _run_stages(cfg: RunConfig, out: Path, until: str, force: bool) -> RunResult
                               / max(packing.stats["seconds"], 1e-9),
                               stats=packing.stats)
     result = RunResult(out, files, reused, summary, packing=packing)
-    if until != "packing" and cfg.voxels is not None:
+    if until != "packing" and cfg.cement is not None:
+        from .cementation import stage_cement
+
+        stage_cement(cfg, result, hashes, resolved, force, timing)
+    if until not in ("packing", "cement") and cfg.voxels is not None:
         _stage_voxels(cfg, result, hashes, resolved, force, timing)
         if until == "flow" and cfg.flow is not None:
             _stage_flow(cfg, result, hashes, resolved, force, timing)
@@ -153,6 +165,10 @@ def _stage_voxels(cfg, result, hashes, resolved, force, timing):
     t0 = time.perf_counter()
     # the analytic grains are cheap to remake (milliseconds) and are needed for exact metrics
     grains = map_grains(result.packing, [m.to_mapping() for m in cfg.mapping], seed=cfg.seed)
+    if result.cement is not None:
+        from ..cement import cemented_grains
+
+        grains = cemented_grains(grains, result.cement)
     want_walls = cfg.flow is not None and cfg.flow.wall_scheme == "interpolated"
     walls = None
     cached = cached_product(path, lambda p: (load_voxels(p), load_walls(p) if want_walls else None),
