@@ -274,6 +274,8 @@ def test_example_studies_validate():
     assert sizes["table1_mixtures"] == (6, 4)
     assert sizes["fractal_n"] == (6, 4)
     assert sizes["inflation"] == (4, 4)
+    assert sizes["inflation_matched"] == (3, 4)
+    assert sizes["cementation"] == (6, 4)
     assert sizes["tiny"] == (2, 2)
 
 
