@@ -108,14 +108,16 @@ def _wrap(d, period, periodic):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _crystal_gap(x, y, z, pos, head, nxt, clo, ch, cdims, period, periodic,
-                 a):  # pragma: no cover - compiled
-    """Distance from the walker to its nearest crystal contact (centre distance - 2 a) over the
-    27 cells around it (every crystal within ``ch`` of the point), or ``inf``."""
+def _crystal_scan(x, y, z, ux, uy, uz, s, pos, head, nxt, clo, ch, cdims, period, periodic, a,
+                  along):  # pragma: no cover - compiled
+    """Over the 27 cells around the walker (every crystal within ``min(ch)`` of it): with
+    ``along`` False, the distance to its nearest crystal contact (centre distance - 2 a) or
+    ``inf``; with ``along`` True, the first contact along the step ``t u``, t in [0, s], or
+    -1 (:func:`_segment_entry`)."""
     ci = _ccell(x, clo[0], ch[0], cdims[0], periodic)
     cj = _ccell(y, clo[1], ch[1], cdims[1], periodic)
     ck = _ccell(z, clo[2], ch[2], cdims[2], False)
-    best = np.inf
+    best = -1.0 if along else np.inf
     for di in range(-1, 2):
         i = ci + di
         if periodic:
@@ -131,14 +133,27 @@ def _crystal_gap(x, y, z, pos, head, nxt, clo, ch, cdims, period, periodic,
             for k in range(max(ck - 1, 0), min(ck + 2, cdims[2])):
                 q = head[(i * cdims[1] + j) * cdims[2] + k]
                 while q >= 0:
-                    dx = _wrap(x - pos[q, 0], period[0], periodic)
-                    dy = _wrap(y - pos[q, 1], period[1], periodic)
-                    dz = z - pos[q, 2]
-                    d = math.sqrt(dx * dx + dy * dy + dz * dz)
-                    if d < best:
-                        best = d
+                    wx = _wrap(x - pos[q, 0], period[0], periodic)
+                    wy = _wrap(y - pos[q, 1], period[1], periodic)
+                    wz = z - pos[q, 2]
+                    if along:
+                        t = _segment_entry(wx, wy, wz, ux, uy, uz, s, 2.0 * a)
+                        if t >= 0.0 and (best < 0.0 or t < best):
+                            best = t
+                    else:
+                        d = math.sqrt(wx * wx + wy * wy + wz * wz) - 2.0 * a
+                        if d < best:
+                            best = d
                     q = nxt[q]
-    return best - 2.0 * a
+    return best
+
+
+@njit(cache=True, inline="always")
+def _crystal_gap(x, y, z, pos, head, nxt, clo, ch, cdims, period, periodic,
+                 a):  # pragma: no cover - compiled
+    """Distance from the walker to its nearest crystal contact, or ``inf``."""
+    return _crystal_scan(x, y, z, 0.0, 0.0, 0.0, 0.0, pos, head, nxt, clo, ch, cdims, period,
+                         periodic, a, False)
 
 
 @njit(cache=True, inline="always")
@@ -268,30 +283,10 @@ def grow_in_pores(pos, count, n_target, a, p_stick, grains_sticky, s_min, cap, r
                                    gr[m] + a)
                 if t >= 0.0 and (t_best < 0.0 or t < t_best):
                     t_best, kind = t, 1
-            ci = _ccell(x, clo[0], ch[0], cdims[0], periodic)
-            cj = _ccell(y, clo[1], ch[1], cdims[1], periodic)
-            ck = _ccell(z, clo[2], ch[2], cdims[2], False)
-            for di in range(-1, 2):
-                i = ci + di
-                if periodic:
-                    i %= cdims[0]
-                elif i < 0 or i >= cdims[0]:
-                    continue
-                for dj in range(-1, 2):
-                    j = cj + dj
-                    if periodic:
-                        j %= cdims[1]
-                    elif j < 0 or j >= cdims[1]:
-                        continue
-                    for k in range(max(ck - 1, 0), min(ck + 2, cdims[2])):
-                        q = head[(i * cdims[1] + j) * cdims[2] + k]
-                        while q >= 0:
-                            wx = _wrap(x - pos[q, 0], period[0], periodic)
-                            wy = _wrap(y - pos[q, 1], period[1], periodic)
-                            t = _segment_entry(wx, wy, z - pos[q, 2], ux, uy, uz, s, 2.0 * a)
-                            if t >= 0.0 and (t_best < 0.0 or t < t_best):
-                                t_best, kind = t, 2
-                            q = nxt[q]
+            t = _crystal_scan(x, y, z, ux, uy, uz, s, pos, head, nxt, clo, ch, cdims, period,
+                              periodic, a, True)
+            if t >= 0.0 and (t_best < 0.0 or t < t_best):
+                t_best, kind = t, 2
             if t_best < 0.0:
                 x, y, z = _boundaries(x + s * ux, y + s * uy, z + s * uz, box, periodic)
                 continue

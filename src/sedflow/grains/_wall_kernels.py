@@ -186,6 +186,19 @@ def _link_grain(q_old, i, j, k, d, cvec, kind, shape, cx, cy, cz, g, R, slo, shi
     return best
 
 
+@njit(cache=True, inline="always")
+def _box_voxels(cx, cy, cz, r_out, scale, lo, h, xa, xb, ny, nz):  # pragma: no cover
+    """Index ranges (inclusive) of the voxels of x slab [xa, xb) whose centre lies within one
+    voxel of the bounding box of a grain of outer radius ``r_out`` centred at (cx, cy, cz)."""
+    i0 = max(xa, int(math.ceil((cx - r_out * scale[0] - lo[0]) / h - 0.5)) - 1)
+    i1 = min(xb - 1, int(math.floor((cx + r_out * scale[0] - lo[0]) / h - 0.5)) + 1)
+    j0 = max(0, int(math.ceil((cy - r_out * scale[1] - lo[1]) / h - 0.5)) - 1)
+    j1 = min(ny - 1, int(math.floor((cy + r_out * scale[1] - lo[1]) / h - 0.5)) + 1)
+    k0 = max(0, int(math.ceil((cz - r_out * scale[2] - lo[2]) / h - 0.5)) - 1)
+    k1 = min(nz - 1, int(math.floor((cz + r_out * scale[2] - lo[2]) / h - 0.5)) + 1)
+    return i0, i1, j0, j1, k0, k1
+
+
 @njit(cache=True, nogil=True)
 def wall_fractions(qlink, dirs, ptr, shape, cvec, kind, slab_edges, slab_ptr, slab_img, img_c,
                    img_g, radius, s_lo, s_hi, lo, h, scale, has_trig, trig_after, trig_c,
@@ -207,12 +220,8 @@ def wall_fractions(qlink, dirs, ptr, shape, cvec, kind, slab_edges, slab_ptr, sl
             cx, cy, cz = img_c[m, 0], img_c[m, 1], img_c[m, 2]
             r_out = R * s_hi[g]
             # voxels whose centre is within one voxel of the grain's bounding box
-            i0 = max(xa, int(math.ceil((cx - r_out * scale[0] - lo[0]) / h - 0.5)) - 1)
-            i1 = min(xb - 1, int(math.floor((cx + r_out * scale[0] - lo[0]) / h - 0.5)) + 1)
-            j0 = max(0, int(math.ceil((cy - r_out * scale[1] - lo[1]) / h - 0.5)) - 1)
-            j1 = min(ny - 1, int(math.floor((cy + r_out * scale[1] - lo[1]) / h - 0.5)) + 1)
-            k0 = max(0, int(math.ceil((cz - r_out * scale[2] - lo[2]) / h - 0.5)) - 1)
-            k1 = min(nz - 1, int(math.floor((cz + r_out * scale[2] - lo[2]) / h - 0.5)) + 1)
+            i0, i1, j0, j1, k0, k1 = _box_voxels(cx, cy, cz, r_out, scale, lo, h, xa, xb, ny,
+                                                 nz)
             for i in range(i0, i1 + 1):
                 for j in range(j0, j1 + 1):
                     for k in range(k0, k1 + 1):
@@ -248,12 +257,8 @@ def tunnel_mask(alpha, mask, cvec, kind, slab_edges, slab_ptr, slab_img, img_c, 
             cx, cy, cz = img_c[m, 0], img_c[m, 1], img_c[m, 2]
             r_out = R * s_hi[g]
             # both ends of a link that meets the grain lie within one voxel of its bounding box
-            i0 = max(xa, int(math.ceil((cx - r_out * scale[0] - lo[0]) / h - 0.5)) - 1)
-            i1 = min(xb - 1, int(math.floor((cx + r_out * scale[0] - lo[0]) / h - 0.5)) + 1)
-            j0 = max(0, int(math.ceil((cy - r_out * scale[1] - lo[1]) / h - 0.5)) - 1)
-            j1 = min(ny - 1, int(math.floor((cy + r_out * scale[1] - lo[1]) / h - 0.5)) + 1)
-            k0 = max(0, int(math.ceil((cz - r_out * scale[2] - lo[2]) / h - 0.5)) - 1)
-            k1 = min(nz - 1, int(math.floor((cz + r_out * scale[2] - lo[2]) / h - 0.5)) + 1)
+            i0, i1, j0, j1, k0, k1 = _box_voxels(cx, cy, cz, r_out, scale, lo, h, xa, xb, ny,
+                                                 nz)
             # quick rejection in the unstretched frame, where the grain lies inside the ball of
             # radius r_out: the voxel centre must be within r_out + one diagonal link of it, and
             # the link's segment must come within r_out of the centre
