@@ -96,13 +96,11 @@ def test_cement_volume_is_the_porosity_lost(bed):
     n = 200_000
     pts = rng.uniform([0, 0, z0], [bed.box.lx, bed.box.ly, z1], size=(n, 3))
     gc, gr = _images(both)
-    tree = cKDTree(gc)
     solid = np.zeros(n, bool)
     for r in np.unique(gr):
         sel = gr == r
         sub = cKDTree(gc[sel])
         solid |= np.isfinite(sub.query(pts, distance_upper_bound=r)[0])
-    del tree
     mc = 1 - solid.mean()
     sigma = math.sqrt(after * (1 - after) / n)
     assert abs(mc - after) < 4 * sigma, (mc, after, sigma)
