@@ -213,7 +213,10 @@ def _opp(q):  # pragma: no cover - compiled
 def _walls_pre(buf, b, walls):  # pragma: no cover - compiled
     """Incoming wall populations of block ``b``: ``f_q = P + kappa f_d`` (``buf``
     pre-collision; ``wa``/``wb`` are the buffer offsets ``q B + j`` / ``d B + j``)."""
-    wptr, wa, wb, wkappa = walls[0], walls[1], walls[2], walls[3]
+    wptr = walls[0]
+    wa = walls[1]
+    wb = walls[2]
+    wkappa = walls[3]
     for t in range(wptr[b], wptr[b + 1]):
         buf[wa[t]] += wkappa[t] * buf[wb[t]]
 
@@ -222,7 +225,10 @@ def _walls_pre(buf, b, walls):  # pragma: no cover - compiled
 def _walls_post(buf, b, walls):  # pragma: no cover - compiled
     """Outgoing, block ``b``: ``P = ft_d - kappa ft_q`` into the bounce-back slot of every
     interpolated link (``buf`` AA-swapped: offset ``wa`` holds ft_d, ``wb`` holds ft_q)."""
-    wptr, wa, wb, wkappa = walls[0], walls[1], walls[2], walls[3]
+    wptr = walls[0]
+    wa = walls[1]
+    wb = walls[2]
+    wkappa = walls[3]
     for t in range(wptr[b], wptr[b + 1]):
         buf[wa[t]] -= wkappa[t] * buf[wb[t]]
 
@@ -241,6 +247,8 @@ def _even_blocks(ff, n, cst, km, walls, b0, b1):  # pragma: no cover - compiled
     buf = np.empty(19 * B, dtype=ff.dtype)
     ug = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's gap nodes
     vtmp = np.empty(18 * B, dtype=ff.dtype)  # V of the block's gradient links
+    ub = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's nodes (gap rule, gradient)
+    rb = np.empty(B, dtype=ff.dtype)  # density deviations of the block's nodes (gradient)
     rd = 19 * n  # gradient store: read half A (odd steps wrote it), write half B
     wr = rd + 3 * walls[25].shape[0]
     for b in range(b0, b1):
@@ -254,8 +262,8 @@ def _even_blocks(ff, n, cst, km, walls, b0, b1):  # pragma: no cover - compiled
         _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
         _grad_in(buf, b, walls, ff, rd)
-        _gaps_pre(buf, b, walls, cst[3], cst[4], cst[5], ug)
-        _grad_capture(buf, b, walls, ff, wr, cst[3], cst[4], cst[5], vtmp)
+        _gaps_pre(buf, b, m, walls, cst[3], cst[4], cst[5], ug, ub)
+        _grad_capture(buf, b, m, walls, ff, wr, ub, vtmp, rb)
         _collide_block(buf, m, cst, km)
         _gaps_post(buf, b, walls, ug)
         _walls_post(buf, b, walls)
@@ -287,6 +295,8 @@ def _odd_blocks(ff, aa, n, cst, km, walls, b0, b1):  # pragma: no cover - compil
     buf = np.empty(19 * B, dtype=ff.dtype)
     ug = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's gap nodes
     vtmp = np.empty(18 * B, dtype=ff.dtype)  # V of the block's gradient links
+    ub = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's nodes (gap rule, gradient)
+    rb = np.empty(B, dtype=ff.dtype)  # density deviations of the block's nodes (gradient)
     wr = 19 * n  # gradient store: read half B (the even step wrote it), write half A
     rd = wr + 3 * walls[25].shape[0]
     for b in range(b0, b1):
@@ -296,8 +306,8 @@ def _odd_blocks(ff, aa, n, cst, km, walls, b0, b1):  # pragma: no cover - compil
         _negate(buf, b, walls[6], walls[7])
         _walls_pre(buf, b, walls)
         _grad_in(buf, b, walls, ff, rd)
-        _gaps_pre(buf, b, walls, cst[3], cst[4], cst[5], ug)
-        _grad_capture(buf, b, walls, ff, wr, cst[3], cst[4], cst[5], vtmp)
+        _gaps_pre(buf, b, m, walls, cst[3], cst[4], cst[5], ug, ub)
+        _grad_capture(buf, b, m, walls, ff, wr, ub, vtmp, rb)
         _collide_block(buf, m, cst, km)
         _gaps_post(buf, b, walls, ug)
         _walls_post(buf, b, walls)
@@ -354,6 +364,7 @@ def _stats_blocks(ff, aa, n, hfx, hfy, hfz, swapped, walls, part, b0, b1):  # pr
     """Per-block moments of blocks ``b0 .. b1`` into ``part[b]`` (see :func:`velocity_stats`)."""
     buf = np.empty(19 * B)
     ug = np.empty(3 * B)
+    ub = np.empty(3 * B)
     rd = 19 * n + (3 * walls[25].shape[0] if swapped else 0)
     for b in range(b0, b1):
         i0 = b * B
@@ -368,7 +379,7 @@ def _stats_blocks(ff, aa, n, hfx, hfy, hfz, swapped, walls, part, b0, b1):  # pr
             _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
         _grad_in(buf, b, walls, ff, rd)
-        _gaps_pre(buf, b, walls, hfx, hfy, hfz, ug)
+        _gaps_pre(buf, b, m, walls, hfx, hfy, hfz, ug, ub)
         _block_moments(buf, m, hfx, hfy, hfz, part[b])
 
 
