@@ -69,6 +69,7 @@ gap link: its slot offset and ``g_l`` (``g_l c_q`` for the CPU kernels).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,12 +115,16 @@ class GapLinks:
         """(G,) int64: the implicit links with mass return are ``glptr[g] .. mass_end[g]``."""
         return self.glmid if self.glimp is None else self.glimp
 
-    def kernel_arrays(self) -> tuple:
-        """The CPU kernels' form; ``g_l c_q`` per link (3 L) is derived here from ``gcoef``
-        and the slot's population ``q = gwa // B``."""
+    @functools.cached_property
+    def gcv(self) -> np.ndarray:
+        """(3 L,) storage dtype: ``g_l c_q`` per link, from ``gcoef`` and the slot's population
+        ``q = gwa // B`` (derived once: every kernel call of a run takes it)."""
         q = (self.gwa // B).astype(np.int64)
-        gcv = (self.gcoef[:, None] * C[q]).reshape(-1).astype(self.gcoef.dtype)
-        return (self.gptr, self.gj, self.gmat, self.glptr, self.glmid, self.gwa, gcv,
+        return (self.gcoef[:, None] * C[q]).reshape(-1).astype(self.gcoef.dtype)
+
+    def kernel_arrays(self) -> tuple:
+        """The CPU kernels' form (``g_l c_q`` per link: :attr:`gcv`)."""
+        return (self.gptr, self.gj, self.gmat, self.glptr, self.glmid, self.gwa, self.gcv,
                 self.mass_end)
 
     def node_index(self) -> np.ndarray:
@@ -176,20 +181,26 @@ def gap_links(i, dwall, qw, nblk: int, dtype, extra=None) -> GapLinks:
         coef = np.concatenate([coef, ec[ek].astype(np.float64)])
         explicit = np.concatenate([explicit, np.zeros(int(ek.sum()), bool)])
         cls_ = np.concatenate([cls_, np.ones(int(ek.sum()), np.int64)])
-    o = np.lexsort((qin, cls_, gi))
+    # per node, by class, by population: one sort of a combined key (the keys are unique)
+    o = np.argsort((gi * 3 + cls_) * Q + qin)
     gi, qin, coef, explicit, cls_ = gi[o], qin[o], coef[o], explicit[o], cls_[o]
     nodes, slot = np.unique(gi, return_inverse=True)
     # implicit part: (I - G) u = U*, G = sum over implicit links of g c_q c_q^T per node
     imp = np.where(explicit, 0.0, coef)
-    A = np.zeros((len(nodes), 3, 3))
-    for a in range(3):
-        for b in range(a, 3):
-            A[:, a, b] = -np.bincount(slot, imp * C[qin, a] * C[qin, b], minlength=len(nodes))
-            A[:, b, a] = A[:, a, b]
-    A += np.eye(3)[None]
-    inv = np.linalg.inv(A) if len(A) else A
-    gmat = np.stack([inv[:, 0, 0], inv[:, 1, 1], inv[:, 2, 2], inv[:, 0, 1], inv[:, 0, 2],
-                     inv[:, 1, 2]], axis=1).reshape(-1)
+    # G's entries xx, yy, zz, xy, xz, yz per node, then (I - G)^-1 in closed form (symmetric
+    # 3 x 3: adjugate over determinant; I - G is positive definite, module docstring)
+    gx, gy, gz, gxy, gxz, gyz = (
+        np.bincount(slot, imp * C[qin, a] * C[qin, b], minlength=len(nodes))
+        for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))
+    axx, ayy, azz, axy, axz, ayz = 1.0 - gx, 1.0 - gy, 1.0 - gz, -gxy, -gxz, -gyz
+    cxx = ayy * azz - ayz * ayz
+    cyy = axx * azz - axz * axz
+    czz = axx * ayy - axy * axy
+    cxy = axz * ayz - axy * azz
+    cxz = axy * ayz - axz * ayy
+    cyz = axy * axz - axx * ayz
+    det = axx * cxx + axy * cxy + axz * cxz
+    gmat = (np.stack([cxx, cyy, czz, cxy, cxz, cyz], axis=1) / det[:, None]).reshape(-1)
     glptr = np.searchsorted(gi, nodes, side="left")
     # per node the implicit links come first: glmid[g] is the first explicit one
     glmid = glptr + np.bincount(slot, ~explicit, minlength=len(nodes)).astype(np.int64)

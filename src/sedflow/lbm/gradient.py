@@ -85,7 +85,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._block import B
-from .lattice import OPP, C, W
+from .lattice import OPP, C, Q, W
 
 __all__ = ["GradLinks", "grad_links", "LINK_SCHEMES"]
 
@@ -171,7 +171,7 @@ def grad_links(i, qin, qw, second, nblk: int, dtype, tau: float = 1.0,
     qin = np.asarray(qin, np.int64)
     dl = np.asarray(qw, np.float64)
     second = np.asarray(second, np.int64)
-    o = np.lexsort((qin, i))
+    o = np.argsort(i * Q + qin)  # per node, by population (the keys are unique)
     i, qin, dl, second = i[o], qin[o], dl[o], second[o]
     planes = None if planes is None else np.asarray(planes, np.int64)[o]
     scale = beta * tau  # beta / omega+
@@ -179,7 +179,7 @@ def grad_links(i, qin, qw, second, nblk: int, dtype, tau: float = 1.0,
     a1 = -scale * dl / (1.0 + dl)
     wq = W[qin]
     snodes, rk = np.unique(second, return_inverse=True)
-    nodes = np.unique(i)
+    nodes = i[np.flatnonzero(np.diff(i, prepend=-1))]  # i is sorted
     rlptr = np.searchsorted(i, nodes, side="left")
     j = i % B
     return GradLinks(
@@ -190,7 +190,7 @@ def grad_links(i, qin, qw, second, nblk: int, dtype, tau: float = 1.0,
         rwb=(OPP[qin] * B + j).astype(np.uint16),
         rw=wq.astype(dtype),
         rk=rk.astype(np.int64),
-        rnv=((3.0 * wq * a1)[:, None] * C[qin]).reshape(-1).astype(dtype),
+        rnv=((3.0 * wq * a1).astype(dtype)[:, None] * C[qin].astype(dtype)).reshape(-1),
         sptr=np.searchsorted(snodes, np.arange(nblk + 1) * B).astype(np.int64),
         sj=(snodes % B).astype(np.uint16),
         beta=np.full(1, beta, dtype),

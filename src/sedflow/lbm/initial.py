@@ -73,17 +73,16 @@ def equilibrium_populations(u: np.ndarray, walls: DomainWalls, flow_axis: int,
         # (sedflow.lbm.gaps)
         gblock = np.repeat(np.arange(len(gptr) - 1), np.diff(gptr))
         gnode = gblock * B + gj.astype(np.int64)
-        node = np.repeat(gnode, glmid - glptr[:-1])
-        imp = np.concatenate([np.arange(a, b) for a, b in zip(glptr[:-1], glmid, strict=True)]
-                             + [np.zeros(0, np.int64)])
+        count = glmid - glptr[:-1]  # implicit links per gap node
+        node = np.repeat(gnode, count)
+        first = np.repeat(glptr[:-1] - (np.cumsum(count) - count), count)
+        imp = np.arange(int(count.sum()), dtype=np.int64) + first  # their link indices
         q = (gwa[imp] // B).astype(np.int64)
         gu = (gcv.reshape(-1, 3)[imp] * u[:, node].T).sum(axis=1)  # g c_q . u
         ff[q * n + node] -= gu
         # the rest population gives it back when read (gap links; not the gradient rule's)
-        back = np.concatenate([np.arange(a, b) < c for a, b, c
-                               in zip(glptr[:-1], glmid, glimp, strict=True)]
-                              + [np.zeros(0, bool)])
-        np.add.at(ff, node[back], gu[back])
+        back = imp < np.repeat(glimp, count)
+        ff[:n] += np.bincount(node[back], weights=gu[back], minlength=n).astype(dtype)
     rptr, rj, rlptr, rwa, rk, rnv, sptr, sj = (tup[16], tup[17], tup[18], tup[19], tup[22],
                                                tup[23], tup[24], tup[25])
     if len(rwa):

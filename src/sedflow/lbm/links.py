@@ -212,22 +212,25 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
         empty = (np.zeros(nblk + 1, np.int64), np.zeros(0, np.uint16), np.zeros(0, np.uint16),
                  np.zeros(0, dtype))
         return DomainWalls(*empty, n_bb, 0, 0, 0 if walls is None else n_bb, **extra)
-    nx, ny, nz = image_shape
-    idx = np.stack(np.unravel_index(np.asarray(walls.node, np.int64), tuple(image_shape)))
+    wnode = np.asarray(walls.node, np.int64)
     d = np.asarray(walls.direction, np.int64)
     q = np.asarray(walls.q, np.float64)
     if np.any((d < 1) | (d >= Q)) or np.any(~(q > 0) | (q > 1)):
         raise ValueError("walls: directions must be 1..18 and q in (0, 1]")
     # the copies of the image in the domain: 2 per mirrored axis that is doubled
-    copies = [(idx, d)]
-    for a, kind in enumerate(boundary):
-        if kind == "mirror" and domain_shape[a] == 2 * image_shape[a]:
-            new = []
-            for ci, cd in copies:
-                m = ci.copy()
-                m[a] = 2 * image_shape[a] - 1 - m[a]
-                new.append((m, REFL[a, cd]))
-            copies += new
+    doubled = [a for a, kind in enumerate(boundary)
+               if kind == "mirror" and domain_shape[a] == 2 * image_shape[a]]
+    same_grid = not doubled and tuple(domain_shape) == tuple(image_shape)
+    # the image's flat indices are the domain's when no axis is doubled or padded
+    copies = [(None if same_grid else np.stack(np.unravel_index(wnode, tuple(image_shape))),
+               d)]
+    for a in doubled:
+        new = []
+        for ci, cd in copies:
+            m = ci.copy()
+            m[a] = 2 * image_shape[a] - 1 - m[a]
+            new.append((m, REFL[a, cd]))
+        copies += new
     itype = np.int32 if n < 2**31 else np.int64
     index_map = np.full(int(np.prod(domain_shape)), -1, dtype=itype)
     index_map[nodes] = np.arange(n, dtype=itype)
@@ -235,7 +238,7 @@ def domain_walls(walls, image_shape, boundary, domain_shape, nodes, aa, dtype,
     tun = np.zeros(len(q), bool) if tun is None else np.asarray(tun, bool)
     ii, dd, qq, tt = [], [], [], []
     for ci, cd in copies:
-        flat = np.ravel_multi_index(tuple(ci), tuple(domain_shape))
+        flat = wnode if ci is None else np.ravel_multi_index(tuple(ci), tuple(domain_shape))
         node = index_map[flat]
         keep = node >= 0  # start voxel removed by the percolation filter
         ii.append(node[keep])
