@@ -14,7 +14,8 @@ two-sided links as well (``--radius`` sets their share: small grains, more conta
 the gradient rule on every one-sided link (``link_scheme="gradient"``, two-sided links halfway),
 side by side in the same run.
 
-``--device cuda``: the same on the GPU (lbm/_cuda_kernels.py). The reference is the GPU's
+``--device cuda``: the same on the GPU (lbm/_cuda_kernels.py; halfway, interpolated, gap rule
+and gradient rule unless ``--no-walls``). The reference is the GPU's
 device-to-device copy bandwidth (cudaMemcpy of 1 GiB, read + write counted), measured in the
 same run; each size and precision prints MLUPS of the step pair, bytes per update and the
 percentage of the copy-bandwidth limit, timed with CUDA events after a warm-up (JIT excluded).
@@ -128,7 +129,8 @@ def bench_cuda(aa, n, dtype, steps, reps, walls) -> float:
 
     prob = SimpleNamespace(n=n, aa=aa, walls=walls, dtype=dtype, _device_tables=None)
     cst, km = K.make_constants(1.0, 1.0 / 0.875, (0.0, 0.0, 1e-6), dtype)
-    stp = CudaStepper(prob, (0.0, 0.0, 1e-6), np.zeros(19 * n, dtype), 2, cst, km, False)
+    stp = CudaStepper(prob, (0.0, 0.0, 1e-6), np.zeros(19 * n + walls.store_size, dtype), 2,
+                      cst, km, False)
     stp.even()  # warm-up / JIT
     stp.odd()
     cuda.synchronize()
@@ -173,6 +175,10 @@ def main_cuda(args) -> None:
                                               nodes, aa, dtype))]
             if not args.no_walls:
                 cases.append(("interpolated", image_walls(img, nodes, aa, dtype)))
+                cases.append(("+ gap rule", image_walls(img, nodes, aa, dtype,
+                                                        gap_scheme="parabolic")))
+                cases.append(("gradient", image_walls(img, nodes, aa, dtype,
+                                                      link_scheme="gradient")))
             for label, wl in cases:
                 mlups = bench_cuda(aa, n, dtype, args.steps, args.reps, wl)
                 print(f"  {dtype} {label:>12}: {mlups:8.0f} MLUPS, {bpu:.0f} B per update, "

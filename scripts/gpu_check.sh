@@ -26,7 +26,7 @@ timeout 200 python3 -m pytest -q -p no:cacheprovider tests/lbm/test_cuda.py \
     -k "gpu_ or auto" -rs 2>&1 | tee "$OUT/tests.log"
 
 echo "== 2. benchmark"
-timeout 150 python3 scripts/bench_lbm.py --device cuda --size 256 --steps 40 --reps 3 \
+timeout 240 python3 scripts/bench_lbm.py --device cuda --size 256 --steps 40 --reps 3 \
     2>&1 | tee "$OUT/bench256.log"
 timeout 150 python3 scripts/bench_lbm.py --device cuda --size 512 --steps 20 --reps 3 \
     --no-walls 2>&1 | tee "$OUT/bench512.log"

@@ -54,8 +54,13 @@ def test_kernels_equal_the_cpu_kernels_step_by_step(simulated, case):
     assert max(r["stats_diff"]) < 1e-5 if tol == 1e-6 else max(r["stats_diff"]) < 1e-12
     assert r["shift_diff"] < tol
     interpolated = CASES[case][2]
-    assert (r["n_wall_links"] > 100) is interpolated  # the cases exercise what they name
+    # the cases exercise what they name (with halfway gaps the gradient rule takes every
+    # one-sided link: no CLI link is left)
+    assert (r["n_wall_links"] + r["n_grad_links"] > 100) is interpolated
     assert (r["n_gap_links"] > 20) is (CASES[case][5] == "parabolic")
+    assert (r["n_grad_links"] > 100) is (CASES[case][6] == "gradient")
+    if CASES[case][6] == "gradient":
+        assert r["grad_across_planes"] > 10  # reflected second nodes exercised
     if CASES[case][0][2] == "mirror":
         assert r["n_plane_links"] > 100
         assert r["sign_reversing"] is (CASES[case][3] == 2)

@@ -26,6 +26,20 @@ without traffic) into the gap-node arrays of the CPU kernels (the matrix ``(I - 
 implicit links ``glptr[g] .. glmid[g]`` and the explicit ones ``glmid[g] .. glptr[g + 1]``,
 their population ``q`` as uint8 and coefficient ``g_l``), walked per thread in the same order.
 
+Mass return: the gap links ``glptr[g] .. glimp[g]`` give their mass back to the rest
+population, ``glimp[g] .. glmid[g]`` (the gradient rule's node part) do not.
+
+Gradient links (one-sided, ``link_scheme="gradient"``, :mod:`sedflow.lbm.gradient`): a
+per-node index ``ridx`` into the gradient nodes' link lists ``rlptr[r] .. rlptr[r + 1]``
+(population ``q`` as uint8, ``w_q``, store index ``rk``, coefficients ``rnv`` of the force
+axis), and ``sidx``, the store index of every second node. The velocity store follows the
+``19 n`` populations in ``ff`` as on the CPU (``ns`` second nodes, two halves of ``3 ns``:
+the even step reads half A and writes half B, the odd step the reverse), so populations,
+checkpoints and the velocity field are the same arrays on both devices. Per thread, in the
+CPU's order: the slots get the second node's part (``grad_in``), the gap solve adds the node
+part, ``V = f_q - beta n+_q`` goes to a thread-local array and the node's velocity to the
+store if it is a second node, then the collision, and the slots get ``V`` back.
+
 The reductions of the convergence check (sum of u, max |u|^2, total density deviation) run on
 the device in float64 (block partial sums, then one block that sums the partials in a fixed
 order): five numbers cross the bus per measurement.
@@ -49,14 +63,19 @@ __all__ = ["B", "build"]
 FINISH_THREADS = B
 
 
-@functools.lru_cache(maxsize=2)
-def build(dtype_name: str) -> dict:
+@functools.lru_cache(maxsize=4)
+def build(dtype_name: str, gradient: bool = True) -> dict:
     """Compile (lazily, on first launch) the kernels for ``"float32"`` or ``"float64"``.
+
+    ``gradient``: with the gradient rule's code (False: its arguments are taken and ignored,
+    so a run without gradient links keeps the kernels' size without it: the float32 even step
+    72 registers against 80 and no thread-local array, ptxas 12.9 for sm_90).
 
     Returns a dict of kernels: ``even``, ``odd``, ``stats``, ``finish``, ``shift`` (the
     velocity field is computed on the host from the populations copied back once).
     """
     T = float32 if dtype_name == "float32" else float64
+    GRAD = bool(gradient)  # a compile-time constant of the kernels
     NB = B
     NQ = 19
     # shared-array shapes must be compile-time constants: closure values, not expressions
@@ -126,12 +145,26 @@ def build(dtype_name: str) -> dict:
         s[j] -= dm
 
     @cuda.jit(device=True, inline=True)
-    def gaps_pre(s, j, i, gidx, gmat, glptr, glmid, gq, gc, hx, hy, hz):
-        # implicit part, u = (I - G)^-1 U* (_kernels._gaps_pre); returns u, which is also the
-        # velocity of the explicit part after the collision
+    def slot_add(s, j, t0, t1, gq, gc, ux, uy, uz):
+        # slot q += g c_q . u for links t0 .. t1, no mass return (_gap_kernels._slot_add)
+        for t in range(t0, t1):
+            q = int(gq[t])
+            cx, cy, cz = lattice_c(q)
+            s[q * NB + j] += gc[t] * (cx * ux + cy * uy + cz * uz)
+
+    @cuda.jit(device=True, inline=True)
+    def gap_index(i, gidx):
+        # the gap-node index of node i, -1 for none
         if gidx.shape[0] == 1:
-            return T(0.0), T(0.0), T(0.0)
-        g = gidx[i]
+            return -1
+        return gidx[i]
+
+    @cuda.jit(device=True, inline=True)
+    def gaps_pre(s, j, g, gmat, glptr, glmid, glimp, gq, gc, hx, hy, hz):
+        # implicit part, u = (I - G)^-1 U* (_gap_kernels._gaps_pre), for gap node g >= 0:
+        # links glptr .. glimp with mass return, glimp .. glmid (the gradient rule's node
+        # part) without; returns u, which is also the velocity of the explicit part after the
+        # collision
         if g < 0:
             return T(0.0), T(0.0), T(0.0)
         drho, jx, jy, jz = density_momentum(s, j)
@@ -142,18 +175,81 @@ def build(dtype_name: str) -> dict:
         ux = gmat[m] * sx + gmat[m + 3] * sy + gmat[m + 4] * sz
         uy = gmat[m + 3] * sx + gmat[m + 1] * sy + gmat[m + 5] * sz
         uz = gmat[m + 4] * sx + gmat[m + 5] * sy + gmat[m + 2] * sz
-        gap_apply(s, j, glptr[g], glmid[g], gq, gc, ux, uy, uz)
+        gap_apply(s, j, glptr[g], glimp[g], gq, gc, ux, uy, uz)
+        slot_add(s, j, glimp[g], glmid[g], gq, gc, ux, uy, uz)
         return ux, uy, uz
 
     @cuda.jit(device=True, inline=True)
-    def gaps_post(s, j, i, gidx, glptr, glmid, gq, gc, ux, uy, uz):
+    def gaps_post(s, j, g, glptr, glmid, gq, gc, ux, uy, uz):
         # explicit part on the AA-swapped tile with the velocity from gaps_pre
-        if gidx.shape[0] == 1:
-            return
-        g = gidx[i]
         if g < 0:
             return
         gap_apply(s, j, glmid[g], glptr[g + 1], gq, gc, ux, uy, uz)
+
+    @cuda.jit(device=True, inline=True)
+    def grad_in(s, j, i, ridx, rlptr, rq, rk, rnv, ff, rd):
+        # gradient links of node i: the slot (holding V) gets the second node's part
+        # rnv . u(x + c_q) from the store half at rd (_grad_kernels._grad_in)
+        if ridx.shape[0] == 1:
+            return
+        r = ridx[i]
+        if r < 0:
+            return
+        for t in range(rlptr[r], rlptr[r + 1]):
+            k = rd + 3 * rk[t]
+            s[int(rq[t]) * NB + j] += rnv[3 * t] * ff[k] + rnv[3 * t + 1] * ff[k + 1] + rnv[
+                3 * t + 2] * ff[k + 2]
+
+    @cuda.jit(device=True, inline=True)
+    def grad_capture(s, j, i, ridx, rlptr, rq, rw, beta, v):
+        # V = f_q - beta n+_q of the node's gradient links into v, pre-collision
+        # (_grad_kernels._grad_capture)
+        if ridx.shape[0] == 1:
+            return
+        r = ridx[i]
+        if r < 0:
+            return
+        drho = s[j]
+        for q in range(1, NQ):
+            drho += s[q * NB + j]
+        op = beta[0]
+        t0 = rlptr[r]
+        for t in range(t0, rlptr[r + 1]):
+            q = int(rq[t])
+            fq = s[q * NB + j]
+            fd = s[opp(q) * NB + j]
+            v[t - t0] = fq - op * (T(0.5) * (fq + fd) - rw[t] * drho)
+
+    @cuda.jit(device=True, inline=True)
+    def grad_store(s, j, i, g, sidx, ff, wr, ux, uy, uz, hx, hy, hz):
+        # a second node's velocity into the store half at wr: the gap solve's u at a gap
+        # node, else the tile's (all pre-collision corrections done)
+        if sidx.shape[0] == 1:
+            return
+        sn = sidx[i]
+        if sn < 0:
+            return
+        if g < 0:
+            _, jx, jy, jz = density_momentum(s, j)
+            ux = jx + hx
+            uy = jy + hy
+            uz = jz + hz
+        k = wr + 3 * sn
+        ff[k] = ux
+        ff[k + 1] = uy
+        ff[k + 2] = uz
+
+    @cuda.jit(device=True, inline=True)
+    def grad_out(s, j, i, ridx, rlptr, rq, v):
+        # the bounce-back slot of every gradient link gets its V (tile AA-swapped)
+        if ridx.shape[0] == 1:
+            return
+        r = ridx[i]
+        if r < 0:
+            return
+        t0 = rlptr[r]
+        for t in range(t0, rlptr[r + 1]):
+            s[int(rq[t]) * NB + j] = v[t - t0]
 
     @cuda.jit(device=True, inline=True)
     def pair(s, j, a, b, hp, hm, aw, mw, u, k):
@@ -202,28 +298,52 @@ def build(dtype_name: str) -> dict:
         pair(s, j, 15, 16, hp, hm, a2, m2, uy + uz, km[15])
         pair(s, j, 17, 18, hp, hm, a2, m2, uy - uz, km[17])
 
+    @cuda.jit(device=True, inline=True)
+    def update(s, j, i, ff, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp,
+               ridx, rlptr, rq, rw, rk, sidx, beta, rnv, rd, wr, sptr, sq):
+        # the node's tile column from its incoming populations to its outgoing ones: every
+        # wall rule in the order of the CPU block kernels (_kernels._even_blocks)
+        negate(s, j, i, sptr, sq)
+        walls_pre(s, j, i, wptr, wq, wk)
+        if GRAD:
+            grad_in(s, j, i, ridx, rlptr, rq, rk, rnv, ff, rd)
+        g = gap_index(i, gidx)
+        ux, uy, uz = gaps_pre(s, j, g, gmat, glptr, glmid, glimp, gq, gc, cst[3], cst[4],
+                              cst[5])
+        if GRAD:
+            v = cuda.local.array(18, T)
+            grad_capture(s, j, i, ridx, rlptr, rq, rw, beta, v)
+            grad_store(s, j, i, g, sidx, ff, wr, ux, uy, uz, cst[3], cst[4], cst[5])
+            collide(s, j, cst, km)
+            gaps_post(s, j, g, glptr, glmid, gq, gc, ux, uy, uz)
+            walls_post(s, j, i, wptr, wq, wk)
+            grad_out(s, j, i, ridx, rlptr, rq, v)
+        else:
+            collide(s, j, cst, km)
+            gaps_post(s, j, g, glptr, glmid, gq, gc, ux, uy, uz)
+            walls_post(s, j, i, wptr, wq, wk)
+
     @cuda.jit
-    def even(ff, n, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, optr, oq):
-        """AA even step: own slots in, collide, post-collision opp(q) into slot q."""
+    def even(ff, n, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp, ridx,
+             rlptr, rq, rw, rk, sidx, beta, rnv, ns, optr, oq):
+        """AA even step: own slots in, collide, post-collision opp(q) into slot q. The
+        gradient store: read half A (19 n), write half B (19 n + 3 ns)."""
         s = cuda.shared.array(TILE, T)
         j = cuda.threadIdx.x
         i = cuda.blockIdx.x * NB + j
         if i < n:
             for q in range(NQ):
                 s[q * NB + j] = ff[q * n + i]
-            negate(s, j, i, optr, oq)
-            walls_pre(s, j, i, wptr, wq, wk)
-            ux, uy, uz = gaps_pre(s, j, i, gidx, gmat, glptr, glmid, gq, gc, cst[3], cst[4],
-                                  cst[5])
-            collide(s, j, cst, km)
-            gaps_post(s, j, i, gidx, glptr, glmid, gq, gc, ux, uy, uz)
-            walls_post(s, j, i, wptr, wq, wk)
+            update(s, j, i, ff, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp,
+                   ridx, rlptr, rq, rw, rk, sidx, beta, rnv, NQ * n, NQ * n + 3 * ns, optr, oq)
             for q in range(NQ):
                 ff[q * n + i] = s[q * NB + j]
 
     @cuda.jit
-    def odd(ff, aa, n, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, rptr, rq):
-        """AA odd step: gather through aa, collide, scatter back to the same addresses."""
+    def odd(ff, aa, n, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp, ridx,
+            rlptr, rq, rw, rk, sidx, beta, rnv, ns, rptr, rqp):
+        """AA odd step: gather through aa, collide, scatter back to the same addresses. The
+        gradient store: read half B, write half A."""
         s = cuda.shared.array(TILE, T)
         j = cuda.threadIdx.x
         i = cuda.blockIdx.x * NB + j
@@ -231,13 +351,9 @@ def build(dtype_name: str) -> dict:
             s[j] = ff[i]
             for q in range(1, NQ):
                 s[q * NB + j] = ff[aa[q - 1, i]]
-            negate(s, j, i, rptr, rq)
-            walls_pre(s, j, i, wptr, wq, wk)
-            ux, uy, uz = gaps_pre(s, j, i, gidx, gmat, glptr, glmid, gq, gc, cst[3], cst[4],
-                                  cst[5])
-            collide(s, j, cst, km)
-            gaps_post(s, j, i, gidx, glptr, glmid, gq, gc, ux, uy, uz)
-            walls_post(s, j, i, wptr, wq, wk)
+            update(s, j, i, ff, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp,
+                   ridx, rlptr, rq, rw, rk, sidx, beta, rnv, NQ * n + 3 * ns, NQ * n, rptr,
+                   rqp)
             ff[i] = s[j]
             for q in range(1, NQ):
                 ff[aa[q - 1, i]] = s[q * NB + j]
@@ -267,8 +383,8 @@ def build(dtype_name: str) -> dict:
             half //= 2
 
     @cuda.jit
-    def stats(ff, aa, n, hf, swapped, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, sptr, sq,
-              part):
+    def stats(ff, aa, n, hf, swapped, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp,
+              ridx, rlptr, rq, rw, rk, sidx, beta, rnv, ns, sptr, sq, part):
         """Block partials (sum u (3), max |u|^2, sum rho) of the current state into part[b].
 
         ``swapped``: after an even step (incoming populations through aa, plane signs of the
@@ -289,7 +405,11 @@ def build(dtype_name: str) -> dict:
                     s[q * NB + j] = ff[q * n + i]
             negate(s, j, i, sptr, sq)
             walls_pre(s, j, i, wptr, wq, wk)
-            gaps_pre(s, j, i, gidx, gmat, glptr, glmid, gq, gc, hf[0], hf[1], hf[2])
+            if GRAD:
+                grad_in(s, j, i, ridx, rlptr, rq, rk, rnv, ff,
+                        NQ * n + (3 * ns if swapped else 0))
+            gaps_pre(s, j, gap_index(i, gidx), gmat, glptr, glmid, glimp, gq, gc, hf[0], hf[1],
+                     hf[2])
             rho, ux, uy, uz = moments(s, j, hf)
             red[j] = ux
             red[NB + j] = uy

@@ -18,7 +18,8 @@ from ._kernels import B
 from .lattice import W
 
 __all__ = ["DEVICES", "cuda_status", "resolve_device", "gpu_count", "select_gpu",
-           "device_bytes", "check_gpu_memory", "node_lists", "gap_tables", "CudaStepper"]
+           "device_bytes", "check_gpu_memory", "node_lists", "gap_tables", "grad_tables",
+           "CudaStepper"]
 
 DEVICES = ("auto", "cpu", "cuda")
 
@@ -129,28 +130,59 @@ def node_lists(ptr: np.ndarray, offsets: np.ndarray, n: int, *values) -> tuple:
 
 def gap_tables(gaps, n: int, dtype) -> tuple:
     """Device layout of the two-sided links (:class:`sedflow.lbm.gaps.GapLinks` or None):
-    ``(gidx, gmat, glptr, glmid, gq, gc)``, ``gidx`` the gap-node index of every node (-1: none;
-    ``[-1]`` when there is no gap link at all)."""
+    ``(gidx, gmat, glptr, glmid, gq, gc, glimp)``, ``gidx`` the gap-node index of every node
+    (-1: none; ``[-1]`` when there is no gap link at all); the implicit links of gap node ``g``
+    are ``glptr[g] .. glmid[g]``, those with mass return ``glptr[g] .. glimp[g]``."""
     if gaps is None or len(gaps.gj) == 0:
         z = np.zeros(0, dtype)
         return (np.full(1, -1, np.int32), z, np.zeros(1, np.int32), np.zeros(0, np.int32),
-                np.zeros(0, np.uint8), z)
+                np.zeros(0, np.uint8), z, np.zeros(0, np.int32))
     gidx = np.full(n + 1, -1, np.int32)
     gidx[gaps.node_index()] = np.arange(len(gaps.gj), dtype=np.int32)
     return (gidx, np.ascontiguousarray(gaps.gmat, dtype=dtype), gaps.glptr.astype(np.int32),
             gaps.glmid.astype(np.int32), (gaps.gwa // B).astype(np.uint8),
-            np.ascontiguousarray(gaps.gcoef, dtype=dtype))
+            np.ascontiguousarray(gaps.gcoef, dtype=dtype), gaps.mass_end.astype(np.int32))
+
+
+def _node_index(ptr: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarray:
+    """Per node of the domain (length ``n + 1``) the position of its entry in a per-block
+    table (block ``b``: entries ``ptr[b] .. ptr[b + 1]``, offsets in the block), -1 for
+    none; ``[-1]`` for an empty table (the kernels then skip it without traffic)."""
+    if len(offsets) == 0:
+        return np.full(1, -1, np.int32)
+    block = np.repeat(np.arange(len(ptr) - 1, dtype=np.int64), np.diff(ptr))
+    idx = np.full(n + 1, -1, np.int32)
+    idx[block * B + np.asarray(offsets, np.int64)] = np.arange(len(offsets), dtype=np.int32)
+    return idx
+
+
+def grad_tables(grad, n: int, dtype) -> tuple:
+    """Device layout of the gradient rule's links (:class:`sedflow.lbm.gradient.GradLinks`
+    or None) but their per-axis coefficients: ``(ridx, rlptr, rq, rw, rk, sidx, beta)``,
+    ``ridx`` the gradient-node index of every node, ``sidx`` its index in the velocity
+    store (-1: none; ``[-1]`` when there is none)."""
+    if grad is None or grad.n_links == 0:
+        return (np.full(1, -1, np.int32), np.zeros(1, np.int32), np.zeros(0, np.uint8),
+                np.zeros(0, dtype), np.zeros(0, np.int32), np.full(1, -1, np.int32),
+                np.ones(1, dtype))
+    return (_node_index(grad.rptr, grad.rj, n), grad.rlptr.astype(np.int32),
+            (grad.rwa // B).astype(np.uint8), np.ascontiguousarray(grad.rw, dtype=dtype),
+            grad.rk.astype(np.int32), _node_index(grad.sptr, grad.sj, n),
+            np.asarray(grad.beta, dtype=dtype))
 
 
 def device_bytes(n: int, dtype: str, aa_itemsize: int, n_links: int, n_planes: int,
-                 n_gap_nodes: int = 0, n_gap_links: int = 0) -> int:
+                 n_gap_nodes: int = 0, n_gap_links: int = 0, n_grad_nodes: int = 0,
+                 n_grad_links: int = 0, n_second_nodes: int = 0) -> int:
     """GPU memory of a run [bytes]: populations, address table, per-node link lists, the gap
-    rule's node index and tables."""
+    and gradient rules' node indices and tables, the gradient rule's velocity store."""
     item = np.dtype(dtype).itemsize
-    gaps = (4 * (n + 1) + n_gap_nodes * (6 * item + 8) + n_gap_links * (1 + item)
+    gaps = (4 * (n + 1) + n_gap_nodes * (6 * item + 12) + n_gap_links * (1 + item)
             if n_gap_links else 0)
+    grad = (8 * (n + 1) + 4 * n_grad_nodes + n_grad_links * (1 + 4 * item + 4)
+            + 6 * n_second_nodes * item if n_grad_links else 0)
     return int(19 * n * item + 18 * n * aa_itemsize + 3 * 4 * (n + 1)
-               + n_links * (1 + item) + 2 * n_planes + (n // B + 1) * 5 * 8 + gaps)
+               + n_links * (1 + item) + 2 * n_planes + (n // B + 1) * 5 * 8 + gaps + grad)
 
 
 def check_gpu_memory(need: int) -> None:
@@ -180,8 +212,12 @@ class _DeviceTables:
         self.aa = cuda.to_device(np.ascontiguousarray(prob.aa))
         self.walls = (cuda.to_device(wp), cuda.to_device(wq),
                       cuda.to_device(np.ascontiguousarray(wk, dtype=prob.dtype)),
-                      *(cuda.to_device(a) for a in gap_tables(prob.walls.gaps, n, prob.dtype)))
+                      *(cuda.to_device(a) for a in gap_tables(prob.walls.gaps, n, prob.dtype)),
+                      *(cuda.to_device(a) for a in grad_tables(prob.walls.grad, n, prob.dtype)))
+        grad = prob.walls.grad
+        self.n_second = 0 if grad is None or grad.n_links == 0 else len(grad.sj)
         self.planes = {}
+        self.coef = {}
 
     def planes_for(self, prob, ax: int) -> tuple:
         """(own ptr, own q, read ptr, read q) device arrays of the sign-reversing plane slots
@@ -196,6 +232,19 @@ class _DeviceTables:
             self.planes[ax] = tuple(cuda.to_device(a) for a in (*own, *read))
         return self.planes[ax]
 
+    def grad_coefficients(self, prob, ax: int):
+        """The gradient rule's ``rnv`` (3 L) for a force along ``ax`` (the signs of second
+        nodes across symmetry planes depend on it: GradLinks.kernel_arrays)."""
+        if ax not in self.coef:
+            from numba import cuda
+
+            self.coef.clear()
+            grad = prob.walls.grad
+            rnv = (np.zeros(0, prob.dtype) if grad is None or grad.n_links == 0
+                   else grad.kernel_arrays(ax)[7])
+            self.coef[ax] = cuda.to_device(np.ascontiguousarray(rnv, dtype=prob.dtype))
+        return self.coef[ax]
+
 
 class CudaStepper:
     """The AA step pair and the window measurements of one force direction, on the GPU.
@@ -209,13 +258,14 @@ class CudaStepper:
         from ._cuda_kernels import build, n_blocks
 
         self.p = prob
-        self.k = build(prob.dtype)
+        self.k = build(prob.dtype, prob.walls.n_grad > 0)
         self.grid = n_blocks(prob.n)
         if getattr(prob, "_device_tables", None) is None:
             prob._device_tables = _DeviceTables(prob)
         tables = prob._device_tables
         self.aa = tables.aa
-        self.walls = tables.walls
+        # wall tables, the gradient rule's coefficients for this axis and its store size
+        self.walls = (*tables.walls, tables.grad_coefficients(prob, ax), tables.n_second)
         self.own = tables.planes_for(prob, ax)[:2]
         self.read = tables.planes_for(prob, ax)[2:]
         self.cst = cuda.to_device(np.asarray(cst))

@@ -175,7 +175,7 @@ def permeability(
     link_scheme : {"cli", "gradient"}
         Rule of the one-sided links (those with a second fluid node): central linear
         interpolation (default), or the gradient rule of :mod:`sedflow.lbm.gradient` (exact for
-        quadratic flows at any wall orientation; CPU only).
+        quadratic flows at any wall orientation; CPU and CUDA kernels).
     mirror : {"half", "doubled"}
         How a ``"mirror"`` axis is solved.  ``"doubled"`` stores the image and its mirror copy
         (twice the nodes).  ``"half"`` (default) solves the same doubled, periodic problem on
@@ -259,9 +259,6 @@ def permeability(
         pair = np.ndim(interior_margin) == 1 and len(interior_margin) == 2
         interior_margin = tuple(_check_positive("interior_margin", m, integer=True, above=-1)
                                 for m in (interior_margin if pair else [interior_margin] * 2))
-    if link_scheme == "gradient" and walls is not None and requested_device == "cuda":
-        raise ValueError("link_scheme='gradient' has no CUDA kernels yet; use device='cpu' "
-                         "or 'auto', or link_scheme='cli'")
     axes = [0, 1, 2] if direction == "xyz" else ["xyz".index(direction)]
     for ax in axes:
         if bnd[ax] == "walls":
@@ -451,18 +448,18 @@ def prepare_problem(keep, bnd, mirror, walls, image_shape, force, *, n_sample, n
     dwalls = domain_walls(walls, image_shape, bnd, shape, nodes, aa, dtype, planes, gap_scheme,
                           link_scheme, tau)
     device_note = ""
-    if device == "cuda" and dwalls.n_grad:  # device="cuda" was refused in permeability()
-        device, device_note = "cpu", ("ran on the CPU (device='auto'): link_scheme='gradient' "
-                                      "has no CUDA kernels yet")
     if device == "cuda":
         from .cuda import check_gpu_memory, device_bytes
 
         try:
-            gl = dwalls.gaps
+            gl, gr = dwalls.gaps, dwalls.grad
             check_gpu_memory(device_bytes(n, dtype, aa.dtype.itemsize, dwalls.n_interpolated,
                                           0 if planes is None else len(planes),
                                           0 if gl is None else len(gl.gj),
-                                          0 if gl is None else len(gl.gwa)))
+                                          0 if gl is None else len(gl.gwa),
+                                          0 if gr is None else len(gr.rj),
+                                          0 if gr is None else gr.n_links,
+                                          0 if gr is None else len(gr.sj)))
         except MemoryError as err:
             if not cpu_if_too_big:
                 raise
