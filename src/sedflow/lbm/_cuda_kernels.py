@@ -53,7 +53,8 @@ from __future__ import annotations
 
 import functools
 
-from numba import cuda, float32, float64  # module globals: the simulator swaps ``cuda`` there
+# module globals: the simulator swaps ``cuda`` there
+from numba import cuda, float32, float64, uint32, uint64
 
 from ._kernels import B
 
@@ -63,23 +64,26 @@ __all__ = ["B", "build"]
 FINISH_THREADS = B
 
 
-@functools.lru_cache(maxsize=4)
-def build(dtype_name: str, gradient: bool = True) -> dict:
+@functools.lru_cache(maxsize=8)
+def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dict:
     """Compile (lazily, on first launch) the kernels for ``"float32"`` or ``"float64"``.
 
     ``gradient``: with the gradient rule's code (False: its arguments are taken and ignored,
     so a run without gradient links keeps the kernels' size without it: the float32 even step
     72 registers against 80 and no thread-local array, ptxas 12.9 for sm_90).
+    ``address_bytes``: the width of the address table's entries (4: uint32, 8: uint64).
 
     Returns a dict of kernels: ``even``, ``odd``, ``stats``, ``finish``, ``shift`` (the
     velocity field is computed on the host from the populations copied back once).
     """
     T = float32 if dtype_name == "float32" else float64
     GRAD = bool(gradient)  # a compile-time constant of the kernels
+    AT = uint64 if address_bytes == 8 else uint32  # the address table's entries
     NB = B
     NQ = 19
     # shared-array shapes must be compile-time constants: closure values, not expressions
     TILE = NQ * NB
+    NA = NQ - 1  # addresses per node in the odd step
     RED = 5 * NB
 
     @cuda.jit(device=True, inline=True)
@@ -175,8 +179,11 @@ def build(dtype_name: str, gradient: bool = True) -> dict:
         ux = gmat[m] * sx + gmat[m + 3] * sy + gmat[m + 4] * sz
         uy = gmat[m + 3] * sx + gmat[m + 1] * sy + gmat[m + 5] * sz
         uz = gmat[m + 4] * sx + gmat[m + 5] * sy + gmat[m + 2] * sz
-        gap_apply(s, j, glptr[g], glimp[g], gq, gc, ux, uy, uz)
-        slot_add(s, j, glimp[g], glmid[g], gq, gc, ux, uy, uz)
+        if GRAD:
+            gap_apply(s, j, glptr[g], glimp[g], gq, gc, ux, uy, uz)
+            slot_add(s, j, glimp[g], glmid[g], gq, gc, ux, uy, uz)
+        else:  # every implicit link returns its mass (glimp == glmid)
+            gap_apply(s, j, glptr[g], glmid[g], gq, gc, ux, uy, uz)
         return ux, uy, uz
 
     @cuda.jit(device=True, inline=True)
@@ -348,15 +355,25 @@ def build(dtype_name: str, gradient: bool = True) -> dict:
         j = cuda.threadIdx.x
         i = cuda.blockIdx.x * NB + j
         if i < n:
+            # without the gradient rule the 18 addresses are kept from the gather, else
+            # reloaded after each store (the compiler cannot rule out that ff and aa alias):
+            # global loads 130 -> 114 at 72 / 80 registers alike; with the rule, keeping them
+            # takes 80 -> 96 registers (scripts/cuda_compile_check.py; issue 23, item 1)
+            adr = cuda.local.array(NA, AT)
             s[j] = ff[i]
             for q in range(1, NQ):
-                s[q * NB + j] = ff[aa[q - 1, i]]
+                adr[q - 1] = aa[q - 1, i]
+                s[q * NB + j] = ff[adr[q - 1]]
             update(s, j, i, ff, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp,
                    ridx, rlptr, rq, rw, rk, sidx, beta, rnv, NQ * n + 3 * ns, NQ * n, rptr,
                    rqp)
             ff[i] = s[j]
-            for q in range(1, NQ):
-                ff[aa[q - 1, i]] = s[q * NB + j]
+            if GRAD:
+                for q in range(1, NQ):
+                    ff[aa[q - 1, i]] = s[q * NB + j]
+            else:
+                for q in range(1, NQ):
+                    ff[adr[q - 1]] = s[q * NB + j]
 
     @cuda.jit(device=True, inline=True)
     def moments(s, j, hf):

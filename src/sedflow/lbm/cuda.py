@@ -258,7 +258,7 @@ class CudaStepper:
         from ._cuda_kernels import build, n_blocks
 
         self.p = prob
-        self.k = build(prob.dtype, prob.walls.n_grad > 0)
+        self.k = build(prob.dtype, prob.walls.n_grad > 0, np.dtype(prob.aa.dtype).itemsize)
         self.grid = n_blocks(prob.n)
         if getattr(prob, "_device_tables", None) is None:
             prob._device_tables = _DeviceTables(prob)
