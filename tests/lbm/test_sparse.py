@@ -71,3 +71,18 @@ def test_inscribed_radius_bound_channel():
     a[:, 0, :] = 0
     a[:, -1, :] = 0  # 10 fluid nodes: half-width 5
     assert 4.5 <= sparse.inscribed_radius_bound(a) <= 5.5
+
+
+def test_address_table_stays_32_bit_while_every_entry_fits():
+    """Entries are q n + i < 19 n: uint32 holds them up to n = floor((2**32 - 1) / 19)
+    (226 M nodes), the 4-byte table then saves 72 B per node against uint64 (issue 23,
+    item 4; before, the table switched at 19 n >= 2**31, half that)."""
+    from sedflow.lbm.memory import bytes_per_node
+
+    last = (2**32 - 1) // Q  # the largest entry, 19 n - 1, is 2**32 - 1 or less
+    assert (Q * last - 1) <= np.iinfo(np.uint32).max < Q * (last + 1) - 1
+    assert sparse.address_dtype(last) == np.uint32
+    assert sparse.address_dtype(last + 1) == np.uint64
+    assert sparse.address_dtype(150_000_000) == np.uint32  # 19 n = 2.85e9 > 2**31
+    # the estimate follows the table: 18 entries of 4 B at 150 M nodes, of 8 B above the limit
+    assert bytes_per_node(last + 1, "float32") - bytes_per_node(last, "float32") == 18 * 4

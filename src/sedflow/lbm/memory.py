@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .lattice import Q
+from .sparse import address_dtype
 
 __all__ = ["LINK_MAPPING_BYTES", "bytes_per_node", "check_memory", "gradient_link_bytes",
            "mem_available", "memory_estimate"]
@@ -28,7 +29,7 @@ def bytes_per_node(n: int, dtype: str) -> int:
     node index (4 or 8)."""
     item = np.dtype(dtype).itemsize
     idx = 4 if Q * n < 2**31 else 8
-    return Q * item + (Q - 1) * idx + idx
+    return Q * item + (Q - 1) * address_dtype(n).itemsize + idx
 
 
 #: peak bytes per image wall link while the links are mapped onto the domain (link-sized int64
@@ -59,7 +60,7 @@ def memory_estimate(alpha, boundary=None, dtype: str = "float32", return_velocit
     vox = int(np.prod([s + (b == "walls") for s, b in zip(a.shape, bnd, strict=True)])) * factor
     item = np.dtype(dtype).itemsize
     idx = 4 if Q * n < 2**31 else 8
-    tables = n * ((Q - 1) * idx + idx)
+    tables = n * ((Q - 1) * address_dtype(n).itemsize + idx)
     build = tables + vox * 9
     n_links = 0 if walls is None else len(walls.node) * factor
     mapping = tables + vox * 4 + n_links * LINK_MAPPING_BYTES if n_links else 0

@@ -156,13 +156,20 @@ def _symmetric(symmetric) -> np.ndarray:
     return sym
 
 
+def address_dtype(n: int) -> np.dtype:
+    """Entry type of the AA address table of ``n`` pore nodes.  Entries are ``q n + i < 19 n``:
+    uint32 while ``19 n < 2**32`` (n below 226 M nodes), else uint64.  Unsigned, so that Numba
+    indexes with it without negative-index wrap-around code."""
+    return np.dtype(np.uint32 if Q * int(n) < 2**32 else np.uint64)
+
+
 def _table(domain: np.ndarray, nodes: np.ndarray, aa: bool, symmetric) -> np.ndarray:
     n = len(nodes)
-    itype = np.int32 if Q * n < 2**31 else np.int64
-    index_map = _index_map(domain, nodes, itype)
+    # the index map holds node indices (< n); the pull table's signed entries go to 19 n
+    index_map = _index_map(domain, nodes, np.int32 if n < 2**31 else np.int64)
     q0 = 1 if aa else 0
-    # the AA table is unsigned so that Numba indexes it without negative-index wraparound code
-    out = np.empty((Q - q0, n), dtype=np.dtype(itype).str.replace("i", "u") if aa else itype)
+    out = np.empty((Q - q0, n), dtype=address_dtype(n) if aa else
+                   (np.int32 if Q * n < 2**31 else np.int64))
     nx, ny, nz = domain.shape
     _build_table(index_map, nodes, nx, ny, nz, C, OPP, q0, aa, _symmetric(symmetric), REFL,
                  out)
@@ -189,7 +196,7 @@ def aa_addresses(domain: np.ndarray, nodes: np.ndarray, symmetric=None) -> np.nd
     Same links as :func:`pull_table` with the slot of every entry replaced by its opposite, because
     after an AA even step slot ``s`` holds the post-collision population ``opp(s)``: entry
     ``opp(q) * n + j`` for a fluid upstream node, ``q * n + i`` for a bounce-back link.
-    uint32 while ``19 n < 2**31``, else uint64.
+    Entries of :func:`address_dtype` (uint32 while ``19 n < 2**32``, else uint64).
     """
     return _table(domain, nodes, True, symmetric)
 
