@@ -163,8 +163,11 @@ def _compile(calls: dict, dtype: str, arch: int, ptxas: str, cuobjdump: str) -> 
             ptx = re.sub(r"^\.version 9\.\d", ".version 8.8", ptx, flags=re.M)
             src, cubin = Path(tmp, f"{name}.ptx"), Path(tmp, f"{name}.cubin")
             src.write_text(ptx)
-            info = subprocess.run([ptxas, f"-arch=sm_{arch}", "-v", str(src), "-o", str(cubin)],
-                                  capture_output=True, text=True, check=True).stderr
+            cap = getattr(kernels[name], "targetoptions", {}).get("max_registers")
+            opts = [f"-maxrregcount={cap}"] if cap else []
+            info = subprocess.run([ptxas, f"-arch=sm_{arch}", "-v", *opts, str(src), "-o",
+                                   str(cubin)], capture_output=True, text=True,
+                                  check=True).stderr
             r = {}
             for key, pat in (("registers", r"Used (\d+) registers"),
                              ("stack B", r"(\d+) bytes stack frame"),

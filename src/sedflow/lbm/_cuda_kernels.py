@@ -105,7 +105,7 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             return
         for t in range(ptr[i], ptr[i + 1]):
             q = int(lq[t])
-            s[q * NB + j] += lk[t] * s[opp(q) * NB + j]
+            s[uint32(q * NB + j)] += lk[t] * s[uint32(opp(q) * NB + j)]
 
     @cuda.jit(device=True, inline=True)
     def walls_post(s, j, i, ptr, lq, lk):
@@ -114,7 +114,7 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             return
         for t in range(ptr[i], ptr[i + 1]):
             q = int(lq[t])
-            s[q * NB + j] -= lk[t] * s[opp(q) * NB + j]
+            s[uint32(q * NB + j)] -= lk[t] * s[uint32(opp(q) * NB + j)]
 
     @cuda.jit(device=True, inline=True)
     def lattice_c(q):
@@ -144,7 +144,7 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             q = int(gq[t])
             cx, cy, cz = lattice_c(q)
             d = gc[t] * (cx * ux + cy * uy + cz * uz)
-            s[q * NB + j] += d
+            s[uint32(q * NB + j)] += d
             dm += d
         s[j] -= dm
 
@@ -154,7 +154,7 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         for t in range(t0, t1):
             q = int(gq[t])
             cx, cy, cz = lattice_c(q)
-            s[q * NB + j] += gc[t] * (cx * ux + cy * uy + cz * uz)
+            s[uint32(q * NB + j)] += gc[t] * (cx * ux + cy * uy + cz * uz)
 
     @cuda.jit(device=True, inline=True)
     def gap_index(i, gidx):
@@ -218,13 +218,13 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             return
         drho = s[j]
         for q in range(1, NQ):
-            drho += s[q * NB + j]
+            drho += s[uint32(q * NB + j)]
         op = beta[0]
         t0 = rlptr[r]
         for t in range(t0, rlptr[r + 1]):
             q = int(rq[t])
-            fq = s[q * NB + j]
-            fd = s[opp(q) * NB + j]
+            fq = s[uint32(q * NB + j)]
+            fd = s[uint32(opp(q) * NB + j)]
             v[t - t0] = fq - op * (T(0.5) * (fq + fd) - rw[t] * drho)
 
     @cuda.jit(device=True, inline=True)
@@ -261,12 +261,18 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
     @cuda.jit(device=True, inline=True)
     def pair(s, j, a, b, hp, hm, aw, mw, u, k):
         # TRT on the opposite pair (a, b = a + 1), stored AA-swapped (_kernels._collide_block)
-        ha = s[a * NB + j]
-        hb = s[b * NB + j]
+        ha = s[uint32(a * NB + j)]
+        hb = s[uint32(b * NB + j)]
         pp = hp * (ha + hb) - aw
         mm = hm * (ha - hb) - mw * u - k
-        s[a * NB + j] = hb - pp + mm
-        s[b * NB + j] = ha - pp - mm
+        s[uint32(a * NB + j)] = hb - pp + mm
+        s[uint32(b * NB + j)] = ha - pp - mm
+
+    @cuda.jit(device=True, inline=True)
+    def at(q, j):
+        # tile offset of population q of column j, unsigned: no negative-index wrap-around
+        # code (issue 23, item 3)
+        return uint32(q * NB + j)
 
     @cuda.jit(device=True, inline=True)
     def density_momentum(s, j):
@@ -274,14 +280,14 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         # order of lattice.py; the CPU kernels' sums, term for term)
         drho = s[j]
         for q in range(1, NQ):
-            drho += s[q * NB + j]
+            drho += s[uint32(q * NB + j)]
         h = s
-        jx = (h[1 * NB + j] + h[7 * NB + j] + h[9 * NB + j] + h[11 * NB + j] + h[13 * NB + j]) \
-            - (h[2 * NB + j] + h[8 * NB + j] + h[10 * NB + j] + h[12 * NB + j] + h[14 * NB + j])
-        jy = (h[3 * NB + j] + h[7 * NB + j] + h[10 * NB + j] + h[15 * NB + j] + h[17 * NB + j]) \
-            - (h[4 * NB + j] + h[8 * NB + j] + h[9 * NB + j] + h[16 * NB + j] + h[18 * NB + j])
-        jz = (h[5 * NB + j] + h[11 * NB + j] + h[14 * NB + j] + h[15 * NB + j] + h[18 * NB + j]) \
-            - (h[6 * NB + j] + h[12 * NB + j] + h[13 * NB + j] + h[16 * NB + j] + h[17 * NB + j])
+        jx = (h[at(1, j)] + h[at(7, j)] + h[at(9, j)] + h[at(11, j)] + h[at(13, j)]) \
+            - (h[at(2, j)] + h[at(8, j)] + h[at(10, j)] + h[at(12, j)] + h[at(14, j)])
+        jy = (h[at(3, j)] + h[at(7, j)] + h[at(10, j)] + h[at(15, j)] + h[at(17, j)]) \
+            - (h[at(4, j)] + h[at(8, j)] + h[at(9, j)] + h[at(16, j)] + h[at(18, j)])
+        jz = (h[at(5, j)] + h[at(11, j)] + h[at(14, j)] + h[at(15, j)] + h[at(18, j)]) \
+            - (h[at(6, j)] + h[at(12, j)] + h[at(13, j)] + h[at(16, j)] + h[at(17, j)])
         return drho, jx, jy, jz
 
     @cuda.jit(device=True, inline=True)
@@ -340,11 +346,11 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         i = cuda.blockIdx.x * NB + j
         if i < n:
             for q in range(NQ):
-                s[q * NB + j] = ff[q * n + i]
+                s[uint32(q * NB + j)] = ff[uint64(q * n + i)]
             update(s, j, i, ff, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp,
                    ridx, rlptr, rq, rw, rk, sidx, beta, rnv, NQ * n, NQ * n + 3 * ns, optr, oq)
             for q in range(NQ):
-                ff[q * n + i] = s[q * NB + j]
+                ff[uint64(q * n + i)] = s[uint32(q * NB + j)]
 
     @cuda.jit
     def odd(ff, aa, n, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp, ridx,
@@ -362,18 +368,18 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             adr = cuda.local.array(NA, AT)
             s[j] = ff[i]
             for q in range(1, NQ):
-                adr[q - 1] = aa[q - 1, i]
-                s[q * NB + j] = ff[adr[q - 1]]
+                adr[q - 1] = aa[uint32(q - 1), uint64(i)]
+                s[uint32(q * NB + j)] = ff[adr[q - 1]]
             update(s, j, i, ff, cst, km, wptr, wq, wk, gidx, gmat, glptr, glmid, gq, gc, glimp,
                    ridx, rlptr, rq, rw, rk, sidx, beta, rnv, NQ * n + 3 * ns, NQ * n, rptr,
                    rqp)
             ff[i] = s[j]
             if GRAD:
                 for q in range(1, NQ):
-                    ff[aa[q - 1, i]] = s[q * NB + j]
+                    ff[aa[uint32(q - 1), uint64(i)]] = s[uint32(q * NB + j)]
             else:
                 for q in range(1, NQ):
-                    ff[adr[q - 1]] = s[q * NB + j]
+                    ff[adr[q - 1]] = s[uint32(q * NB + j)]
 
     @cuda.jit(device=True, inline=True)
     def moments(s, j, hf):
@@ -392,10 +398,10 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         while half > 0:
             if j < half:
                 for k in (0, 1, 2, 4):
-                    red[k * NB + j] += red[k * NB + j + half]
-                b = red[3 * NB + j + half]
-                if not b <= red[3 * NB + j]:
-                    red[3 * NB + j] = b
+                    red[uint32(k * NB + j)] += red[uint32(k * NB + j + half)]
+                b = red[uint32(3 * NB + j + half)]
+                if not b <= red[uint32(3 * NB + j)]:
+                    red[uint32(3 * NB + j)] = b
             cuda.syncthreads()
             half //= 2
 
@@ -411,15 +417,15 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         j = cuda.threadIdx.x
         i = cuda.blockIdx.x * NB + j
         for k in range(5):
-            red[k * NB + j] = 0.0
+            red[uint32(k * NB + j)] = 0.0
         if i < n:
             if swapped:
                 s[j] = ff[i]
                 for q in range(1, NQ):
-                    s[q * NB + j] = ff[aa[q - 1, i]]
+                    s[uint32(q * NB + j)] = ff[aa[uint32(q - 1), uint64(i)]]
             else:
                 for q in range(NQ):
-                    s[q * NB + j] = ff[q * n + i]
+                    s[uint32(q * NB + j)] = ff[uint64(q * n + i)]
             negate(s, j, i, sptr, sq)
             walls_pre(s, j, i, wptr, wq, wk)
             if GRAD:
@@ -429,14 +435,14 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
                      hf[2])
             rho, ux, uy, uz = moments(s, j, hf)
             red[j] = ux
-            red[NB + j] = uy
-            red[2 * NB + j] = uz
-            red[3 * NB + j] = ux * ux + uy * uy + uz * uz
-            red[4 * NB + j] = rho
+            red[uint32(NB + j)] = uy
+            red[uint32(2 * NB + j)] = uz
+            red[uint32(3 * NB + j)] = ux * ux + uy * uy + uz * uz
+            red[uint32(4 * NB + j)] = rho
         block_reduce(red, j)
         if j == 0:
             for k in range(5):
-                part[cuda.blockIdx.x, k] = red[k * NB]
+                part[cuda.blockIdx.x, k] = red[uint32(k * NB)]
 
     @cuda.jit
     def finish(part, nparts, out):
@@ -456,14 +462,14 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
                 acc3 = part[b, 3]
             acc4 += part[b, 4]
         red[j] = acc0
-        red[NB + j] = acc1
-        red[2 * NB + j] = acc2
-        red[3 * NB + j] = acc3
-        red[4 * NB + j] = acc4
+        red[uint32(NB + j)] = acc1
+        red[uint32(2 * NB + j)] = acc2
+        red[uint32(3 * NB + j)] = acc3
+        red[uint32(4 * NB + j)] = acc4
         block_reduce(red, j)
         if j == 0:
             for k in range(5):
-                out[k] = red[k * NB]
+                out[k] = red[uint32(k * NB)]
 
     @cuda.jit
     def shift(ff, n, w, s, wptr, wq, wk):
@@ -472,12 +478,12 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         i = cuda.blockIdx.x * NB + j
         if i < n:
             for q in range(NQ):
-                ff[q * n + i] -= w[q] * s
+                ff[uint64(q * n + i)] -= w[q] * s
             if wptr.shape[0] == 1:
                 return
             for t in range(wptr[i], wptr[i + 1]):
                 q = int(wq[t])
-                ff[q * n + i] += w[q] * s * wk[t]
+                ff[uint64(q * n + i)] += w[q] * s * wk[t]
 
     return {"even": even, "odd": odd, "stats": stats, "finish": finish, "shift": shift}
 
