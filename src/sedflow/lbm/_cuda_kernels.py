@@ -157,11 +157,12 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             s[uint32(q * NB + j)] += gc[t] * (cx * ux + cy * uy + cz * uz)
 
     @cuda.jit(device=True, inline=True)
-    def gap_index(i, gidx):
-        # the gap-node index of node i, -1 for none
-        if gidx.shape[0] == 1:
+    def entry(i, idx):
+        # node i's entry in a per-node index (gap node, gradient node, store slot), -1 for
+        # none; an index of length 1 is an absent table, read without traffic
+        if idx.shape[0] == 1:
             return -1
-        return gidx[i]
+        return idx[i]
 
     @cuda.jit(device=True, inline=True)
     def gaps_pre(s, j, g, gmat, glptr, glmid, glimp, gq, gc, hx, hy, hz):
@@ -194,26 +195,20 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         gap_apply(s, j, glmid[g], glptr[g + 1], gq, gc, ux, uy, uz)
 
     @cuda.jit(device=True, inline=True)
-    def grad_in(s, j, i, ridx, rlptr, rq, rk, rnv, ff, rd):
-        # gradient links of node i: the slot (holding V) gets the second node's part
-        # rnv . u(x + c_q) from the store half at rd (_grad_kernels._grad_in)
-        if ridx.shape[0] == 1:
-            return
-        r = ridx[i]
+    def grad_in(s, j, r, rlptr, rq, rk, rnv, ff, rd):
+        # gradient links of gradient node r (-1: none): the slot (holding V) gets the second
+        # node's part rnv . u(x + c_q) from the store half at rd (_grad_kernels._grad_in)
         if r < 0:
             return
         for t in range(rlptr[r], rlptr[r + 1]):
             k = rd + 3 * rk[t]
-            s[int(rq[t]) * NB + j] += rnv[3 * t] * ff[k] + rnv[3 * t + 1] * ff[k + 1] + rnv[
+            s[at(int(rq[t]), j)] += rnv[3 * t] * ff[k] + rnv[3 * t + 1] * ff[k + 1] + rnv[
                 3 * t + 2] * ff[k + 2]
 
     @cuda.jit(device=True, inline=True)
-    def grad_capture(s, j, i, ridx, rlptr, rq, rw, beta, v):
-        # V = f_q - beta n+_q of the node's gradient links into v, pre-collision
+    def grad_capture(s, j, r, rlptr, rq, rw, beta, v):
+        # V = f_q - beta n+_q of gradient node r's links into v, pre-collision
         # (_grad_kernels._grad_capture)
-        if ridx.shape[0] == 1:
-            return
-        r = ridx[i]
         if r < 0:
             return
         drho = s[j]
@@ -228,12 +223,9 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             v[t - t0] = fq - op * (T(0.5) * (fq + fd) - rw[t] * drho)
 
     @cuda.jit(device=True, inline=True)
-    def grad_store(s, j, i, g, sidx, ff, wr, ux, uy, uz, hx, hy, hz):
-        # a second node's velocity into the store half at wr: the gap solve's u at a gap
-        # node, else the tile's (all pre-collision corrections done)
-        if sidx.shape[0] == 1:
-            return
-        sn = sidx[i]
+    def grad_store(s, j, sn, g, ff, wr, ux, uy, uz, hx, hy, hz):
+        # the velocity of second node sn (-1: none) into the store half at wr: the gap
+        # solve's u at a gap node, else the tile's (all pre-collision corrections done)
         if sn < 0:
             return
         if g < 0:
@@ -247,16 +239,13 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         ff[k + 2] = uz
 
     @cuda.jit(device=True, inline=True)
-    def grad_out(s, j, i, ridx, rlptr, rq, v):
-        # the bounce-back slot of every gradient link gets its V (tile AA-swapped)
-        if ridx.shape[0] == 1:
-            return
-        r = ridx[i]
+    def grad_out(s, j, r, rlptr, rq, v):
+        # the bounce-back slot of every link of gradient node r gets its V (AA-swapped tile)
         if r < 0:
             return
         t0 = rlptr[r]
         for t in range(t0, rlptr[r + 1]):
-            s[int(rq[t]) * NB + j] = v[t - t0]
+            s[at(int(rq[t]), j)] = v[t - t0]
 
     @cuda.jit(device=True, inline=True)
     def pair(s, j, a, b, hp, hm, aw, mw, u, k):
@@ -318,19 +307,20 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
         # wall rule in the order of the CPU block kernels (_kernels._even_blocks)
         negate(s, j, i, sptr, sq)
         walls_pre(s, j, i, wptr, wq, wk)
+        r = entry(i, ridx) if GRAD else -1
         if GRAD:
-            grad_in(s, j, i, ridx, rlptr, rq, rk, rnv, ff, rd)
-        g = gap_index(i, gidx)
+            grad_in(s, j, r, rlptr, rq, rk, rnv, ff, rd)
+        g = entry(i, gidx)
         ux, uy, uz = gaps_pre(s, j, g, gmat, glptr, glmid, glimp, gq, gc, cst[3], cst[4],
                               cst[5])
         if GRAD:
             v = cuda.local.array(18, T)
-            grad_capture(s, j, i, ridx, rlptr, rq, rw, beta, v)
-            grad_store(s, j, i, g, sidx, ff, wr, ux, uy, uz, cst[3], cst[4], cst[5])
+            grad_capture(s, j, r, rlptr, rq, rw, beta, v)
+            grad_store(s, j, entry(i, sidx), g, ff, wr, ux, uy, uz, cst[3], cst[4], cst[5])
             collide(s, j, cst, km)
             gaps_post(s, j, g, glptr, glmid, gq, gc, ux, uy, uz)
             walls_post(s, j, i, wptr, wq, wk)
-            grad_out(s, j, i, ridx, rlptr, rq, v)
+            grad_out(s, j, r, rlptr, rq, v)
         else:
             collide(s, j, cst, km)
             gaps_post(s, j, g, glptr, glmid, gq, gc, ux, uy, uz)
@@ -429,9 +419,9 @@ def build(dtype_name: str, gradient: bool = True, address_bytes: int = 4) -> dic
             negate(s, j, i, sptr, sq)
             walls_pre(s, j, i, wptr, wq, wk)
             if GRAD:
-                grad_in(s, j, i, ridx, rlptr, rq, rk, rnv, ff,
+                grad_in(s, j, entry(i, ridx), rlptr, rq, rk, rnv, ff,
                         NQ * n + (3 * ns if swapped else 0))
-            gaps_pre(s, j, gap_index(i, gidx), gmat, glptr, glmid, glimp, gq, gc, hf[0], hf[1],
+            gaps_pre(s, j, entry(i, gidx), gmat, glptr, glmid, glimp, gq, gc, hf[0], hf[1],
                      hf[2])
             rho, ux, uy, uz = moments(s, j, hf)
             red[j] = ux
