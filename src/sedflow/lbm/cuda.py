@@ -137,9 +137,8 @@ def gap_tables(gaps, n: int, dtype) -> tuple:
         z = np.zeros(0, dtype)
         return (np.full(1, -1, np.int32), z, np.zeros(1, np.int32), np.zeros(0, np.int32),
                 np.zeros(0, np.uint8), z, np.zeros(0, np.int32))
-    gidx = np.full(n + 1, -1, np.int32)
-    gidx[gaps.node_index()] = np.arange(len(gaps.gj), dtype=np.int32)
-    return (gidx, np.ascontiguousarray(gaps.gmat, dtype=dtype), gaps.glptr.astype(np.int32),
+    return (_node_index(gaps.gptr, gaps.gj, n), np.ascontiguousarray(gaps.gmat, dtype=dtype),
+            gaps.glptr.astype(np.int32),
             gaps.glmid.astype(np.int32), (gaps.gwa // B).astype(np.uint8),
             np.ascontiguousarray(gaps.gcoef, dtype=dtype), gaps.mass_end.astype(np.int32))
 
