@@ -11,14 +11,14 @@ from numba import njit
 from .._threads import run_blocks
 from ._block import B
 from ._gap_kernels import _gaps_pre
-from ._grad_kernels import _grad_in
+from ._grad_kernels import _grad_implicit, _grad_in
 from ._kernels import _buf_moments, _nblk, _negate, _walls_pre
 
 __all__ = ["velocity_field", "slice_profile"]
 
 
 @njit(cache=True, inline="always")
-def _load_completed(buf, ug, ub, ff, n, b, hfx, hfy, hfz, walls):  # pragma: no cover - compiled
+def _load_completed(buf, ub, rb, ff, n, b, hfx, hfy, hfz, walls):  # pragma: no cover - compiled
     """Block ``b`` of the natural-layout populations into ``buf``, with every wall rule applied
     (the populations a collision would see): the moments of the nodes are then exact."""
     i0 = b * B
@@ -29,17 +29,18 @@ def _load_completed(buf, ug, ub, ff, n, b, hfx, hfy, hfz, walls):  # pragma: no 
     _negate(buf, b, walls[4], walls[5])
     _walls_pre(buf, b, walls)
     _grad_in(buf, b, walls, ff, 19 * n)
-    _gaps_pre(buf, b, m, walls, hfx, hfy, hfz, ug, ub)
+    _gaps_pre(buf, b, m, walls, hfx, hfy, hfz, ub, rb)
+    _grad_implicit(buf, b, walls, ub)
     return i0, m
 
 
 @njit(cache=True, nogil=True)
 def _field_blocks(ff, n, hfx, hfy, hfz, nodes, out, walls, b0, b1):  # pragma: no cover
     buf = np.empty(19 * B)
-    ug = np.empty(3 * B)
     ub = np.empty(3 * B)
+    rb = np.empty(B)
     for b in range(b0, b1):
-        i0, m = _load_completed(buf, ug, ub, ff, n, b, hfx, hfy, hfz, walls)
+        i0, m = _load_completed(buf, ub, rb, ff, n, b, hfx, hfy, hfz, walls)
         for j in range(m):
             _, ux, uy, uz = _buf_moments(buf, j)
             k = nodes[i0 + j]
@@ -54,11 +55,11 @@ def _profile_blocks(ff, n, hfx, hfy, hfz, nodes, stride, nslice, ax, acc, walls,
     """Per slice of axis ``ax`` (slice ``(node // stride) % nslice``): ``acc[0]`` += density
     deviation, ``acc[1]`` += velocity along ``ax``, ``acc[2]`` += 1 (serial: ``acc`` is shared)."""
     buf = np.empty(19 * B)
-    ug = np.empty(3 * B)
     ub = np.empty(3 * B)
+    rb = np.empty(B)
     hf = (hfx, hfy, hfz)[ax]
     for b in range(b0, b1):
-        i0, m = _load_completed(buf, ug, ub, ff, n, b, hfx, hfy, hfz, walls)
+        i0, m = _load_completed(buf, ub, rb, ff, n, b, hfx, hfy, hfz, walls)
         for j in range(m):
             rho, ux, uy, uz = _buf_moments(buf, j)
             s = (nodes[i0 + j] // stride) % nslice

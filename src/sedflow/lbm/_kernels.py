@@ -47,17 +47,20 @@ Two-sided links (narrow gaps, :mod:`sedflow.lbm.gaps`): the slot holds the halfw
 ``ft_d``; when the node reads its slots it adds ``g_l c_q . u`` with the node's implicit velocity
 ``u = (I - G)^-1 U*`` (:func:`_gaps_pre`, after the CLI and plane corrections, which ``U*``
 includes).  Gap nodes of block ``b``: ``gptr[b] <= g < gptr[b + 1]``, offset ``gj[g]``, matrix
-``gmat[6 g: 6 g + 6]``; their links ``glptr[g] <= l < glptr[g + 1]``, slot ``gwa[l]``,
-``g c_q`` in ``gcv[3 l: 3 l + 3]``; the implicit links are ``glptr[g] <= l < glmid[g]`` (read in
-:func:`_gaps_pre`), the explicit ones ``glmid[g] <= l < glptr[g + 1]`` (:func:`_gaps_post`).
+``gmat[6 g: 6 g + 6]``, ``gmv[3 g: 3 g + 3]`` its density change per unit velocity (the
+gradient rule's node part); the block's implicit links at ``gbl[2 b] <= l < gbl[2 b + 1]``
+(:func:`_gaps_pre`), its explicit ones at ``gbl[2 b + 1] <= l < gbl[2 b + 2]``
+(:func:`_gaps_post`), slot ``gwa[l]`` (its node is the offset modulo ``B``), ``g c_q`` in
+``gcv[3 l: 3 l + 3]``.
 Gradient links (one-sided, ``link_scheme="gradient"``, :mod:`sedflow.lbm.gradient`): the
 slot holds ``V = f_q - omega+ n+_q`` of the step before; on reading the second node's part is added
-from the velocity store that follows the ``19 n`` populations in ``ff`` (:func:`_grad_in`), then
-the implicit node part with the gap nodes' solve; ``V`` is computed before the collision
-(:func:`_grad_capture`) and stored after it (:func:`_grad_out`).
+from the velocity store that follows the ``19 n`` populations in ``ff`` (:func:`_grad_in`); the
+node's velocity is solved with the gap nodes' (:func:`_gaps_pre`); the node part and ``V`` are
+computed in one pass before the collision (:func:`_grad_capture`), ``V`` stored after it
+(:func:`_grad_out`).
 The kernels take everything as one tuple ``walls = (wptr, wa, wb, wkappa, nown_ptr, nown,
-nread_ptr, nread, gptr, gj, gmat, glptr, glmid, gwa, gcv, glimp, rptr, rj, rlptr, rwa, rwb, rw,
-rk, rnv, sptr, sj)`` (all empty: halfway bounce-back, no planes).
+nread_ptr, nread, gptr, gj, gmat, gmv, gbl, gwa, gcv, rptr, rj, rlptr, rwa, rwb, rw, rk,
+rnv, rnu, sptr, sj, beta)`` (all empty: halfway bounce-back, no planes).
 
 Collision: two-relaxation-time with rates ``omega_plus`` (viscosity) and ``omega_minus``; BGK is
 ``omega_minus == omega_plus``.  Forcing: Guo et al. (2002), its first-order (antisymmetric) part;
@@ -79,7 +82,7 @@ from numba import njit
 from .._threads import run_blocks
 from ._block import _FM, B
 from ._gap_kernels import _gaps_post, _gaps_pre
-from ._grad_kernels import _grad_capture, _grad_in, _grad_out
+from ._grad_kernels import _grad_capture, _grad_implicit, _grad_in, _grad_out
 
 __all__ = [
     "B",
@@ -245,7 +248,6 @@ def _even_blocks(ff, n, cst, km, walls, b0, b1):  # pragma: no cover - compiled
     """AA even step of blocks ``b0 .. b1``: local collision, post-collision populations stored in
     opposite slots."""
     buf = np.empty(19 * B, dtype=ff.dtype)
-    ug = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's gap nodes
     vtmp = np.empty(18 * B, dtype=ff.dtype)  # V of the block's gradient links
     ub = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's nodes (gap rule, gradient)
     rb = np.empty(B, dtype=ff.dtype)  # density deviations of the block's nodes (gradient)
@@ -262,10 +264,10 @@ def _even_blocks(ff, n, cst, km, walls, b0, b1):  # pragma: no cover - compiled
         _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
         _grad_in(buf, b, walls, ff, rd)
-        _gaps_pre(buf, b, m, walls, cst[3], cst[4], cst[5], ug, ub)
-        _grad_capture(buf, b, m, walls, ff, wr, ub, vtmp, rb)
+        _gaps_pre(buf, b, m, walls, cst[3], cst[4], cst[5], ub, rb)
+        _grad_capture(buf, b, walls, ff, wr, ub, vtmp, rb)
         _collide_block(buf, m, cst, km)
-        _gaps_post(buf, b, walls, ug)
+        _gaps_post(buf, b, walls, ub)
         _walls_post(buf, b, walls)
         _grad_out(buf, b, walls, vtmp)
         for q in range(19):
@@ -293,7 +295,6 @@ def _odd_blocks(ff, aa, n, cst, km, walls, b0, b1):  # pragma: no cover - compil
     """AA odd step of blocks ``b0 .. b1``: gather through the unsigned ``aa`` addresses,
     collide, scatter back."""
     buf = np.empty(19 * B, dtype=ff.dtype)
-    ug = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's gap nodes
     vtmp = np.empty(18 * B, dtype=ff.dtype)  # V of the block's gradient links
     ub = np.empty(3 * B, dtype=ff.dtype)  # velocities of the block's nodes (gap rule, gradient)
     rb = np.empty(B, dtype=ff.dtype)  # density deviations of the block's nodes (gradient)
@@ -306,10 +307,10 @@ def _odd_blocks(ff, aa, n, cst, km, walls, b0, b1):  # pragma: no cover - compil
         _negate(buf, b, walls[6], walls[7])
         _walls_pre(buf, b, walls)
         _grad_in(buf, b, walls, ff, rd)
-        _gaps_pre(buf, b, m, walls, cst[3], cst[4], cst[5], ug, ub)
-        _grad_capture(buf, b, m, walls, ff, wr, ub, vtmp, rb)
+        _gaps_pre(buf, b, m, walls, cst[3], cst[4], cst[5], ub, rb)
+        _grad_capture(buf, b, walls, ff, wr, ub, vtmp, rb)
         _collide_block(buf, m, cst, km)
-        _gaps_post(buf, b, walls, ug)
+        _gaps_post(buf, b, walls, ub)
         _walls_post(buf, b, walls)
         _grad_out(buf, b, walls, vtmp)
         u0 = np.uint64(i0)
@@ -363,8 +364,8 @@ def _block_moments(buf, m, hfx, hfy, hfz, out):  # pragma: no cover - compiled
 def _stats_blocks(ff, aa, n, hfx, hfy, hfz, swapped, walls, part, b0, b1):  # pragma: no cover
     """Per-block moments of blocks ``b0 .. b1`` into ``part[b]`` (see :func:`velocity_stats`)."""
     buf = np.empty(19 * B)
-    ug = np.empty(3 * B)
     ub = np.empty(3 * B)
+    rb = np.empty(B)
     rd = 19 * n + (3 * walls[25].shape[0] if swapped else 0)
     for b in range(b0, b1):
         i0 = b * B
@@ -379,7 +380,8 @@ def _stats_blocks(ff, aa, n, hfx, hfy, hfz, swapped, walls, part, b0, b1):  # pr
             _negate(buf, b, walls[4], walls[5])
         _walls_pre(buf, b, walls)
         _grad_in(buf, b, walls, ff, rd)
-        _gaps_pre(buf, b, m, walls, hfx, hfy, hfz, ug, ub)
+        _gaps_pre(buf, b, m, walls, hfx, hfy, hfz, ub, rb)
+        _grad_implicit(buf, b, walls, ub)
         _block_moments(buf, m, hfx, hfy, hfz, part[b])
 
 

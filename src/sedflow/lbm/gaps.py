@@ -139,10 +139,43 @@ class GapLinks:
         q = (self.gwa // B).astype(np.int64)
         return (self.gcoef[:, None] * C[q]).reshape(-1).astype(self.gcoef.dtype)
 
-    def kernel_arrays(self) -> tuple:
-        """The CPU kernels' form (``g_l c_q`` per link: :attr:`gcv`)."""
+    def node_arrays(self) -> tuple:
+        """Per node: ``(gptr, gj, gmat, glptr, glmid, gwa, gcv, mass_end)``, the links of gap
+        node ``g`` at ``glptr[g] .. glptr[g + 1]`` (implicit with mass return, implicit without,
+        explicit)."""
         return (self.gptr, self.gj, self.gmat, self.glptr, self.glmid, self.gwa, self.gcv,
                 self.mass_end)
+
+    @functools.cached_property
+    def _block_links(self) -> tuple:
+        """The CPU kernels' link lists: ``(gmv, gbl, gwa, gcv)``.  The implicit links with mass
+        return (class 0) and the explicit ones (class 2) re-sorted by block, class, node and
+        population, class 0 of block ``b`` at ``gbl[2 b] .. gbl[2 b + 1]``, class 2 at
+        ``gbl[2 b + 1] .. gbl[2 b + 2]``; the implicit links without mass return (class 1,
+        the gradient rule's node part) are left to the gradient kernels, which apply them
+        with the same solved velocity; ``gmv[3 g: 3 g + 3]`` is their sum of ``g_l c_q`` per
+        node, the density change per unit velocity."""
+        nblk = len(self.gptr) - 1
+        node = np.repeat(np.arange(len(self.gj), dtype=np.int64), np.diff(self.glptr))
+        t = np.arange(len(self.gwa), dtype=np.int64)
+        cls_ = np.where(t < self.mass_end[node], 0, np.where(t < self.glmid[node], 1, 2))
+        gcv = self.gcv.reshape(-1, 3)
+        one = cls_ == 1
+        gmv = np.stack([np.bincount(node[one], gcv[one, a], minlength=len(self.gj))
+                        for a in range(3)], axis=1).reshape(-1).astype(self.gcv.dtype)
+        block = np.repeat(np.arange(nblk, dtype=np.int64), np.diff(self.gptr))[node]
+        key = 2 * block + cls_ // 2
+        keep = np.flatnonzero(~one)
+        o = keep[np.argsort(key[keep], kind="stable")]  # within a class: by node, population
+        gbl = np.searchsorted(key[o], np.arange(2 * nblk + 1)).astype(np.int64)
+        return gmv, gbl, self.gwa[o], np.ascontiguousarray(gcv[o].reshape(-1))
+
+    def kernel_arrays(self) -> tuple:
+        """The CPU kernels' form: ``(gptr, gj, gmat, gmv, gbl, gwa, gcv)``, the nodes as in
+        :meth:`node_arrays` and the links per block and class (:attr:`_block_links`: one flat
+        loop per class, no per-node loop to mispredict,
+        :func:`sedflow.lbm._gap_kernels._gaps_pre`), ``g_l c_q`` per link (:attr:`gcv`)."""
+        return (self.gptr, self.gj, self.gmat, *self._block_links)
 
     def node_index(self) -> np.ndarray:
         """Block-relative node index ``b B + j`` of every stored gap node (int64)."""

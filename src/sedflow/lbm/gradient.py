@@ -80,6 +80,7 @@ writes the other), so a checkpoint and the final velocity field carry them.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,7 +107,8 @@ class GradLinks:
     rwa: np.ndarray  # (L,) uint16: slot offset q B + j of the unknown population q
     rwb: np.ndarray  # (L,) uint16: offset d B + j of its partner
     rw: np.ndarray  # (L,) storage dtype: w_q
-    rk: np.ndarray  # (L,) int64: index of the second node in the velocity store
+    rk: np.ndarray  # (L,) uint32 (int64 from 2**32 second nodes): index of the second node in
+    # the velocity store
     rnv: np.ndarray  # (3 L,) storage dtype: 3 w_q a1 c_q
     sptr: np.ndarray  # (nblk + 1,) int64: second nodes of block b are sptr[b] .. sptr[b + 1]
     sj: np.ndarray  # (S,) uint16: their offsets in the block (store index = position)
@@ -129,7 +131,8 @@ class GradLinks:
     def empty(cls, nblk: int, dtype) -> GradLinks:
         z16, z64 = np.zeros(0, np.uint16), np.zeros(0, np.int64)
         zp = np.zeros(nblk + 1, np.int64)
-        return cls(zp, z16, np.zeros(1, np.int64), z16, z16, np.zeros(0, dtype), z64,
+        return cls(zp, z16, np.zeros(1, np.int64), z16, z16, np.zeros(0, dtype),
+                   np.zeros(0, np.uint32),
                    np.zeros(0, dtype), zp.copy(), z16, np.ones(1, dtype), (z64, z64, np.zeros(0)))
 
     def kernel_arrays(self, flow_axis: int | None = None) -> tuple:
@@ -145,7 +148,15 @@ class GradLinks:
                 sign[(self.planes >> int(flow_axis)) & 1 == 1] *= -1.0
             rnv = (rnv.reshape(-1, 3) * sign).reshape(-1).astype(self.rnv.dtype)
         return (self.rptr, self.rj, self.rlptr, self.rwa, self.rwb, self.rw, self.rk, rnv,
-                self.sptr, self.sj, self.beta)
+                self.rnu, self.sptr, self.sj, self.beta)
+
+    @functools.cached_property
+    def rnu(self) -> np.ndarray:
+        """(3 L,) storage dtype: ``3 w_q a0 c_q`` per link, the node part (the CPU kernels
+        apply it in the pass that captures ``V``; on the GPU it is a gap-table link)."""
+        ci = self.implicit[1]
+        return (self.implicit[2].astype(self.rnv.dtype)[:, None]
+                * C[ci].astype(self.rnv.dtype)).reshape(-1)
 
 
 def grad_links(i, qin, qw, second, nblk: int, dtype, tau: float = 1.0,
@@ -189,7 +200,7 @@ def grad_links(i, qin, qw, second, nblk: int, dtype, tau: float = 1.0,
         rwa=(qin * B + j).astype(np.uint16),
         rwb=(OPP[qin] * B + j).astype(np.uint16),
         rw=wq.astype(dtype),
-        rk=rk.astype(np.int64),
+        rk=rk.astype(np.uint32 if len(snodes) < 2**32 else np.int64),
         rnv=((3.0 * wq * a1).astype(dtype)[:, None] * C[qin].astype(dtype)).reshape(-1),
         sptr=np.searchsorted(snodes, np.arange(nblk + 1) * B).astype(np.int64),
         sj=(snodes % B).astype(np.uint16),

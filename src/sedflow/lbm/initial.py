@@ -66,9 +66,9 @@ def equilibrium_populations(u: np.ndarray, walls: DomainWalls, flow_axis: int,
         ia = (wa // B).astype(np.int64) * n + base + wa % B
         ib = (wb // B).astype(np.int64) * n + base + wb % B
         ff[ia] -= wkappa * ff[ib]
-    gptr, gj, glptr, glmid, gwa, gcv = tup[8], tup[9], tup[11], tup[12], tup[13], tup[14]
-    glimp = tup[15]
-    if len(gwa):
+    gaps = getattr(walls, "gaps", None)
+    if gaps is not None and len(gaps.gwa):
+        gptr, gj, _, glptr, glmid, gwa, gcv, glimp = gaps.node_arrays()
         # implicit gap slots hold P = f_q - g c_q . u, the explicit ones f_q itself
         # (sedflow.lbm.gaps)
         gblock = np.repeat(np.arange(len(gptr) - 1), np.diff(gptr))
@@ -83,8 +83,8 @@ def equilibrium_populations(u: np.ndarray, walls: DomainWalls, flow_axis: int,
         # the rest population gives it back when read (gap links; not the gradient rule's)
         back = imp < np.repeat(glimp, count)
         ff[:n] += np.bincount(node[back], weights=gu[back], minlength=n).astype(dtype)
-    rptr, rj, rlptr, rwa, rk, rnv, sptr, sj = (tup[16], tup[17], tup[18], tup[19], tup[22],
-                                               tup[23], tup[24], tup[25])
+    rptr, rj, rlptr, rwa, rk, rnv, sptr, sj = (tup[15], tup[16], tup[17], tup[18], tup[21],
+                                               tup[22], tup[24], tup[25])
     if len(rwa):
         # gradient links: the store's half A holds the second nodes' velocities, the slot
         # V = f_q - (second node's part); the implicit part was taken off above

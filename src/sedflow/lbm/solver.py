@@ -532,7 +532,7 @@ def _walls_digest(dw: DomainWalls) -> str:
     h.update(dw.wa.tobytes())
     h.update(dw.wkappa.tobytes())
     if dw.gaps is not None:
-        for arr in dw.gaps.kernel_arrays():
+        for arr in dw.gaps.node_arrays():
             h.update(arr.tobytes())
     return h.hexdigest()
 
