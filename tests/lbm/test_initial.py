@@ -97,7 +97,7 @@ def test_equilibrium_populations_moments_without_links():
               np.zeros(2, np.int64), np.zeros(0), np.zeros(2, np.int64), np.zeros(0),
               *GapLinks.empty(1, "float64").kernel_arrays(),
               *GradLinks.empty(1, "float64").kernel_arrays())
-    empty = SimpleNamespace(store_size=0, gaps=None, kernel_tuple=lambda ax: arrays)
+    empty = SimpleNamespace(store_size=0, gaps=None, grad=None, kernel_tuple=lambda ax: arrays)
     ff = equilibrium_populations(u, empty, 2, "float64").reshape(19, n)
     np.testing.assert_allclose(ff.sum(axis=0), 0, atol=1e-15)
     np.testing.assert_allclose(C.T @ ff, u, rtol=1e-13)

@@ -233,14 +233,14 @@ class _DeviceTables:
 
     def grad_coefficients(self, prob, ax: int):
         """The gradient rule's ``rnv`` (3 L) for a force along ``ax`` (the signs of second
-        nodes across symmetry planes depend on it: GradLinks.kernel_arrays)."""
+        nodes across symmetry planes depend on it: GradLinks.second_coefficients)."""
         if ax not in self.coef:
             from numba import cuda
 
             self.coef.clear()
             grad = prob.walls.grad
             rnv = (np.zeros(0, prob.dtype) if grad is None or grad.n_links == 0
-                   else grad.kernel_arrays(ax)[7])
+                   else grad.second_coefficients(ax))
             self.coef[ax] = cuda.to_device(np.ascontiguousarray(rnv, dtype=prob.dtype))
         return self.coef[ax]
 

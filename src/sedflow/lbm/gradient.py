@@ -80,7 +80,6 @@ writes the other), so a checkpoint and the final velocity field carry them.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,28 +134,55 @@ class GradLinks:
                    np.zeros(0, np.uint32),
                    np.zeros(0, dtype), zp.copy(), z16, np.ones(1, dtype), (z64, z64, np.zeros(0)))
 
-    def kernel_arrays(self, flow_axis: int | None = None) -> tuple:
-        """The kernels' arrays for a force along ``flow_axis``: a second node across symmetry
-        planes is the image of its partner, ``u(R x) = +-R u(x)`` (``-`` for an odd number of
-        crossed planes normal to the force), so its coefficients get the same signs."""
-        rnv = self.rnv
-        if self.planes is not None and np.any(self.planes):
-            sign = np.ones((len(self.planes), 3))
-            for a in range(3):
-                sign[(self.planes >> a) & 1 == 1, a] = -1.0
-            if flow_axis is not None:
-                sign[(self.planes >> int(flow_axis)) & 1 == 1] *= -1.0
-            rnv = (rnv.reshape(-1, 3) * sign).reshape(-1).astype(self.rnv.dtype)
-        return (self.rptr, self.rj, self.rlptr, self.rwa, self.rwb, self.rw, self.rk, rnv,
-                self.rnu, self.sptr, self.sj, self.beta)
+    def _plane_signs(self, flow_axis: int | None) -> np.ndarray | None:
+        """(L, 3) signs of the second node's velocity components (None: no link crosses a
+        symmetry plane): a second node across planes is the image of its partner,
+        ``u(R x) = +-R u(x)`` (``-`` for an odd number of crossed planes normal to the
+        force)."""
+        if self.planes is None or not np.any(self.planes):
+            return None
+        sign = np.ones((len(self.planes), 3))
+        for a in range(3):
+            sign[(self.planes >> a) & 1 == 1, a] = -1.0
+        if flow_axis is not None:
+            sign[(self.planes >> int(flow_axis)) & 1 == 1] *= -1.0
+        return sign
 
-    @functools.cached_property
-    def rnu(self) -> np.ndarray:
-        """(3 L,) storage dtype: ``3 w_q a0 c_q`` per link, the node part (the CPU kernels
-        apply it in the pass that captures ``V``; on the GPU it is a gap-table link)."""
-        ci = self.implicit[1]
-        return (self.implicit[2].astype(self.rnv.dtype)[:, None]
-                * C[ci].astype(self.rnv.dtype)).reshape(-1)
+    def second_coefficients(self, flow_axis: int | None = None) -> np.ndarray:
+        """(3 L,) storage dtype: ``3 w_q a1 c_q`` per link with the signs of the second node's
+        velocity for a force along ``flow_axis`` (:meth:`_plane_signs`): the GPU kernels'
+        form of the second node's part."""
+        sign = self._plane_signs(flow_axis)
+        if sign is None:
+            return self.rnv
+        return (self.rnv.reshape(-1, 3) * sign).reshape(-1).astype(self.rnv.dtype)
+
+    def kernel_arrays(self, flow_axis: int | None = None) -> tuple:
+        """The CPU kernels' arrays for a force along ``flow_axis``: ``(rptr, rj, rlptr, rwa,
+        rk, rc1, rd1, rc0, rlat, sptr, sj, beta)``.
+
+        Per link 11 bytes more than the slot offset ``rwa`` (from which the kernels take the
+        population ``q`` and the node): the store index ``rk``, the scalars ``rc1 = 3 w_q a1``
+        and ``rc0 = 3 w_q a0`` (storage dtype) and ``rd1`` (uint8), the lattice direction
+        whose vector is ``c_q`` with the signs of the second node's velocity
+        (:meth:`_plane_signs`; ``q`` itself off the planes), so that the second node's part is
+        ``rc1 c_rd1 . u(x + c_q)`` and the node part ``rc0 c_q . u(x)``.  ``rlat`` (19 x 4,
+        storage dtype) is the lattice, ``c_q`` and ``w_q`` per row.  Against 3-vectors per
+        link this halves the rule's traffic per link (docs/lbm.md, "Benchmark")."""
+        dt = self.rnv.dtype
+        q = (self.rwa // B).astype(np.int64)
+        cq = C[q]
+        sign = self._plane_signs(flow_axis)
+        cs = cq if sign is None else (cq * sign).astype(np.int64)
+        code = np.full(27, -1, np.int64)
+        code[(C[:, 0] + 1) * 9 + (C[:, 1] + 1) * 3 + (C[:, 2] + 1)] = np.arange(Q)
+        rd1 = code[(cs[:, 0] + 1) * 9 + (cs[:, 1] + 1) * 3 + (cs[:, 2] + 1)].astype(np.uint8)
+        # 3 w a1 from the stored 3-vector (exact: its entries are 0 or +-3 w a1)
+        rc1 = ((self.rnv.reshape(-1, 3).astype(np.float64) * cq).sum(axis=1)
+               / np.maximum((cq * cq).sum(axis=1), 1)).astype(dt)
+        rlat = np.concatenate([C.astype(np.float64), W[:, None]], axis=1).astype(dt).reshape(-1)
+        return (self.rptr, self.rj, self.rlptr, self.rwa, self.rk, rc1, rd1,
+                self.implicit[2].astype(dt), rlat, self.sptr, self.sj, self.beta)
 
 
 def grad_links(i, qin, qw, second, nblk: int, dtype, tau: float = 1.0,

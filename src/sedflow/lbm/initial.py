@@ -83,9 +83,11 @@ def equilibrium_populations(u: np.ndarray, walls: DomainWalls, flow_axis: int,
         # the rest population gives it back when read (gap links; not the gradient rule's)
         back = imp < np.repeat(glimp, count)
         ff[:n] += np.bincount(node[back], weights=gu[back], minlength=n).astype(dtype)
-    rptr, rj, rlptr, rwa, rk, rnv, sptr, sj = (tup[15], tup[16], tup[17], tup[18], tup[21],
-                                               tup[22], tup[24], tup[25])
-    if len(rwa):
+    grad = getattr(walls, "grad", None)
+    if grad is not None and grad.n_links:
+        rptr, rj, rlptr, rwa, rk, sptr, sj = (grad.rptr, grad.rj, grad.rlptr, grad.rwa, grad.rk,
+                                              grad.sptr, grad.sj)
+        rnv = grad.second_coefficients(flow_axis)
         # gradient links: the store's half A holds the second nodes' velocities, the slot
         # V = f_q - (second node's part); the implicit part was taken off above
         sblock = np.repeat(np.arange(len(sptr) - 1), np.diff(sptr))
