@@ -84,7 +84,16 @@ class DomainWalls:
     def kernel_tuple(self, flow_axis: int | None = None) -> tuple:
         """The ``walls`` argument of the step kernels for a force along ``flow_axis`` (0, 1, 2):
         the sign-reversing plane links are those crossing an odd number of planes normal to the
-        force (:func:`sedflow.lbm.sparse.plane_links`)."""
+        force (:func:`sedflow.lbm.sparse.plane_links`).  Built once per axis (the stepper, the
+        initial state and the field exports of a run take the same tuple)."""
+        cache = self.__dict__.setdefault("_kernel_tuples", {})
+        key = None if flow_axis is None else int(flow_axis)
+        if key not in cache:
+            cache.clear()  # one axis at a time: a run solves its directions in turn
+            cache[key] = self._build_kernel_tuple(key)
+        return cache[key]
+
+    def _build_kernel_tuple(self, flow_axis: int | None) -> tuple:
         nblk = len(self.wptr) - 1
         none = np.zeros(0, np.int64)
         own_slot, own_node, read_slot, read_node = none, none, none, none
