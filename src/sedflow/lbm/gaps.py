@@ -76,9 +76,10 @@ bounce-back and CLI), so k does not depend on tau at fixed Lambda (spread < 1e-1
 
 Storage (in place in the AA pattern, no extra population array): the bounce-back slot of a gap
 link holds ``ft_d`` (plus the explicit part); when the node reads its slots it adds the
-implicit part (:func:`sedflow.lbm._kernels._gaps_pre` and ``_gaps_post``).  Per gap node: its
-offset in the block, the 6 entries of ``(I - G)^-1`` and where its explicit links start; per
-gap link: its slot offset and ``g_l`` (``g_l c_q`` for the CPU kernels).
+implicit part (:func:`sedflow.lbm._gap_kernels._gaps_pre` and ``_gaps_post``).  Per gap node:
+its offset in the block, the 6 entries of ``(I - G)^-1`` and where its explicit links start;
+per gap link: its slot offset and ``g_l`` (``g_l c_q`` for the CPU kernels, which take the
+links re-sorted per block and class, :meth:`GapLinks.kernel_arrays`).
 """
 
 from __future__ import annotations
