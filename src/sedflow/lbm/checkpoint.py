@@ -14,7 +14,7 @@ import numpy as np
 
 __all__ = ["fingerprint", "load_checkpoint", "save_checkpoint", "remove_checkpoint"]
 
-_ARRAYS = ("f", "deltas", "hist", "profile")
+_ARRAYS = ("f", "deltas", "peaks", "hist", "profile")
 
 
 def fingerprint(nodes, shape, params) -> str:

@@ -15,6 +15,16 @@ largest of them times 1000, i.e. assuming a decay ratio of up to 0.999 per windo
 The mean velocity of a window is the average over two consecutive steps (the last even and odd
 steps of the window): nodes bounced back on both sides of a link pair carry an undamped period-2
 mode that makes the velocity of one step parity depend on tau.
+
+A local instability (a few nodes whose velocity grows geometrically, as a boundary rule beside a
+nearly enclosed node can make) leaves the mean velocity settled for hundreds of steps: a run of
+the mixture D plug at 4 voxels per R50 with the gradient rule on the one-sided links of gap
+nodes reached an estimate of 8.7e-5 at step 500 while the largest node velocity grew by 10 % in
+that window and then doubled in every window of 100 steps, up to Mach 0.87 at step 2500
+(docs/lbm.md, "Two-sided links").  So the largest velocity of each window (the *peak*) is
+watched too: while its relative change exceeds the tolerance (and 1e-6, the float32 round-off
+of a single value) and is larger than in the window before, the estimate is infinite and the
+run does not stop.  A healthy approach has peak changes that decay like the mean's.
 """
 
 from __future__ import annotations
@@ -38,9 +48,28 @@ class TailEstimate:
         Window changes of an interrupted run (resume with the same estimate).
     """
 
-    def __init__(self, deltas=(), tol: float = 0.0):
+    #: smallest relative change of the peak velocity taken as growth (float32 round-off)
+    PEAK_FLOOR = 1e-6
+
+    def __init__(self, deltas=(), tol: float = 0.0, peaks=()):
         self.deltas = [float(d) for d in deltas]
+        self.peaks = [float(p) for p in peaks]
         self.floor = 1e-3 * float(tol)
+        self.growth = max(float(tol), self.PEAK_FLOOR)
+
+    def add_peak(self, peak: float) -> None:
+        """Record the largest node velocity of a window (every window, before :meth:`update`)."""
+        self.peaks.append(float(peak))
+
+    def local_growth(self) -> bool:
+        """True when the peak velocity's relative change over the last window exceeds the
+        tolerance and the change of the window before (module docstring)."""
+        p = self.peaks[-3:]
+        if len(p) < 3 or not all(v > 0 and math.isfinite(v) for v in p):
+            return False
+        before = abs(p[1] - p[0]) / p[1]
+        last = abs(p[2] - p[1]) / p[2]
+        return last > self.growth and last > before
 
     def update(self, delta: float) -> float:
         """Add the window change ``delta`` (relative) and return the error estimate (inf while
@@ -49,6 +78,8 @@ class TailEstimate:
         return self.estimate()
 
     def estimate(self) -> float:
+        if self.local_growth():
+            return math.inf
         d = self.deltas[-(RATIOS + 1):]
         if d and d[-1] == 0.0:
             return 0.0
@@ -70,3 +101,6 @@ class TailEstimate:
 
     def as_array(self) -> np.ndarray:
         return np.asarray(self.deltas, dtype=np.float64)
+
+    def peak_array(self) -> np.ndarray:
+        return np.asarray(self.peaks, dtype=np.float64)

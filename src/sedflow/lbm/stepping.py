@@ -146,7 +146,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
             raise ValueError("checkpoint population array does not match the image")
         steps = int(st["steps"])
         prev = np.asarray(st["prev"]) if bool(st.get("has_prev", False)) else None
-        tail = TailEstimate(st.get("deltas", ()), prob.tol)
+        tail = TailEstimate(st.get("deltas", ()), prob.tol, st.get("peaks", ()))
         hist = [tuple(r) for r in np.asarray(st.get("hist", np.zeros((0, 4)))).reshape(-1, 4)]
     else:
         if prob.initial is None:
@@ -181,6 +181,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
                     ma = _check_finite(s, steps)
                     _check_finite(u_even, steps)
                     U = 0.5 * (s[:3] + u_even[:3]) / prob.n_sample * keep
+                    tail.add_peak(math.sqrt(max(s[3], u_even[3])))
                     stp.correct_mass(s[4])
                     if prev is not None:
                         norm = float(np.linalg.norm(U))
@@ -203,6 +204,7 @@ def run_direction(prob: Problem, fvec, ax, st, checkpoint, fp, state) -> dict:
             state[name] = dict(f=stp.populations(), steps=steps,
                                prev=prev if prev is not None else np.zeros(3),
                                has_prev=prev is not None, done=False, deltas=tail.as_array(),
+                               peaks=tail.peak_array(),
                                hist=np.asarray(hist, np.float64).reshape(-1, 4))
             save_checkpoint(checkpoint, fp, state)
         raise
