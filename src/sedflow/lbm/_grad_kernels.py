@@ -40,8 +40,8 @@ def _grad_in(buf, b, walls, ff, rd):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always", fastmath=_FM)
 def _grad_implicit(buf, b, walls, ub):  # pragma: no cover - compiled
-    """Block ``b``: the node part ``(beta / omega+) 3 w a0 c_q . u(x)`` (``rnu``) into the slot of
-    every gradient link (``rc0``), ``u`` the node's solved velocity in ``ub``
+    """Block ``b``: the node part ``(beta / omega+) 3 w a0 c_q . u(x)`` (``rc0``) into the slot
+    of every gradient link, ``u`` the node's solved velocity in ``ub``
     (:func:`sedflow.lbm._gap_kernels._gaps_pre`); the moment kernels' form of what
     :func:`_grad_capture` does in the step."""
     rptr = walls[15]
