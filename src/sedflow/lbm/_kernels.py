@@ -59,8 +59,9 @@ node's velocity is solved with the gap nodes' (:func:`_gaps_pre`); the node part
 computed in one pass before the collision (:func:`_grad_capture`), ``V`` stored after it
 (:func:`_grad_out`).
 The kernels take everything as one tuple ``walls = (wptr, wa, wb, wkappa, nown_ptr, nown,
-nread_ptr, nread, gptr, gj, gmat, gmv, gbl, gwa, gcv, rptr, rj, rlptr, rwa, rwb, rw, rk,
-rnv, rnu, sptr, sj, beta)`` (all empty: halfway bounce-back, no planes).
+nread_ptr, nread, gptr, gj, gmat, gmv, gbl, gwa, gcv, rptr, rj, rlptr, rwa, rk, rc1, rd1,
+rc0, rlat, sptr, sj, beta)`` (all empty: halfway bounce-back, no planes;
+:meth:`sedflow.lbm.links.DomainWalls.kernel_tuple`).
 
 Collision: two-relaxation-time with rates ``omega_plus`` (viscosity) and ``omega_minus``; BGK is
 ``omega_minus == omega_plus``.  Forcing: Guo et al. (2002), its first-order (antisymmetric) part;
