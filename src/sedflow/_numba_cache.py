@@ -24,9 +24,9 @@ __all__ = ["KERNEL_MODULES", "cache_dir", "configure", "is_cold"]
 
 #: every module of the package that defines Numba kernels (a test checks this list is complete)
 KERNEL_MODULES = (
+    "_sphere_volumes.py",
     "cement/_dla_kernels.py",
     "cement/_pore_kernels.py",
-    "deposition/_metrics.py",
     "deposition/_settle.py",
     "deposition/octree.py",
     "grains/_pore_kernels.py",

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..deposition._metrics import sort_prefix
+from .._sphere_volumes import sort_prefix
 
 TWO_PI = 2.0 * math.pi
 

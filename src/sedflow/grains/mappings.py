@@ -424,19 +424,19 @@ class Grains:
 
         Available for spheres and spheroids that do not overlap (no trigonometric map, no
         inflation): a linear stretch keeps volume fractions, so this is the settled spheres'
-        exact sphere-box porosity (:func:`sedflow.deposition._metrics.solid_volume`) of the
+        exact sphere-box porosity (:func:`sedflow._sphere_volumes.solid_volume`) of the
         unstretched region.
         """
         if self.has_trig or self.inflation != 1.0:
             raise ValueError(
                 "exact_porosity: grains with a trigonometric map or inflation may overlap; the "
                 "exact porosity is only available for (stretched) spheres; use the voxel one")
-        from ..deposition import _metrics
+        from .. import _sphere_volumes as sv
 
         ulo, uhi = self.unstretched_region(lo, hi)
-        solid = _metrics.solid_volume(self.centres / self.scale, self.radii, ulo, uhi,
-                                      self.lx / self.scale[0], self.ly / self.scale[1],
-                                      self.periodic, _metrics.GL_X, _metrics.GL_W)
+        solid = sv.solid_volume(self.centres / self.scale, self.radii, ulo, uhi,
+                                self.lx / self.scale[0], self.ly / self.scale[1],
+                                self.periodic, sv.GL_X, sv.GL_W)
         return 1.0 - solid / float(np.prod(uhi - ulo))
 
 

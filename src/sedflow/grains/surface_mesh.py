@@ -101,7 +101,7 @@ def sphere_interface_area(grains, lo, hi) -> float | None:
     """
     if not grains.is_spheres or grains.inflation != 1.0:
         return None
-    from ..deposition._metrics import GL_W, GL_X
+    from .._sphere_volumes import GL_W, GL_X
     from ._surface_kernels import sphere_box_area  # numba: imported when first needed
 
     return float(sphere_box_area(grains.centres, grains.radii, np.asarray(lo, float),

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .lattice import Q
-from .sparse import address_dtype
+from .sparse import address_dtype, normalise_boundary
 
 __all__ = ["LINK_MAPPING_BYTES", "bytes_per_node", "check_memory", "gradient_link_bytes",
            "mem_available", "memory_estimate"]
@@ -52,8 +52,6 @@ def memory_estimate(alpha, boundary=None, dtype: str = "float32", return_velocit
     node solve and the second nodes' velocity store).
     """
     a = np.asarray(alpha)
-    from .solver import normalise_boundary  # the solver's reading of ``boundary``
-
     bnd = normalise_boundary(boundary)
     factor = 2 ** sum(b == "mirror" and mirror == "doubled" for b in bnd)
     n = int(np.count_nonzero(a)) * factor

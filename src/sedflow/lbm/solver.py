@@ -21,6 +21,7 @@ from .links import GAP_SCHEMES, LINK_SCHEMES, DomainWalls, domain_walls
 from .memory import bytes_per_node, check_memory, memory_estimate
 from .notes import MA_LIMIT, setup_notes, warn_run
 from .result import DARCY, VELOCITY_DEFINITION, FlowResult
+from .sparse import _check_choice, normalise_boundary
 from .stepping import Problem, run_direction
 
 __all__ = ["DARCY", "FlowResult", "permeability", "memory_estimate", "VELOCITY_DEFINITION"]
@@ -29,16 +30,9 @@ _DIRECTIONS = ("x", "y", "z", "xyz")
 _COLLISIONS = ("trt", "bgk")
 _WALL_SCHEMES = ("halfway", "interpolated")
 _DTYPES = ("float32", "float64")
-_DEFAULT_BOUNDARY = ("periodic", "periodic", "mirror")
 
 
 # ----------------------------------------------------------------------------- validation
-
-
-def _check_choice(name, value, allowed):
-    if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{name}={value!r} is not one of {', '.join(map(repr, allowed))}")
-    return value
 
 
 def _check_positive(name, value, *, above=0.0, integer=False):
@@ -51,31 +45,6 @@ def _check_positive(name, value, *, above=0.0, integer=False):
         kind = "an integer" if integer else "a finite number"
         raise ValueError(f"{name}={value!r} must be {kind} > {above}")
     return int(value) if integer else float(value)
-
-
-def normalise_boundary(boundary) -> tuple:
-    if boundary is None:
-        return _DEFAULT_BOUNDARY
-    if isinstance(boundary, str):
-        _check_choice("boundary", boundary, sparse.BOUNDARIES)
-        return (boundary,) * 3
-    if isinstance(boundary, dict):
-        bad = set(boundary) - set("xyz")
-        if bad:
-            raise ValueError(f"boundary keys {sorted(bad)} are not axes; use 'x', 'y', 'z'")
-        out = list(_DEFAULT_BOUNDARY)
-        for a, kind in boundary.items():
-            out["xyz".index(a)] = _check_choice(f"boundary[{a!r}]", kind, sparse.BOUNDARIES)
-        return tuple(out)
-    if isinstance(boundary, (tuple, list)) and len(boundary) == 3:
-        return tuple(
-            _check_choice(f"boundary[{a!r}]", k, sparse.BOUNDARIES)
-            for a, k in zip("xyz", boundary, strict=True)
-        )
-    raise ValueError(
-        f"boundary={boundary!r} must be None, one of {sparse.BOUNDARIES}, a 3-tuple of them "
-        "(x, y, z) or a dict such as {'z': 'mirror'}"
-    )
 
 
 def _check_image(alpha) -> np.ndarray:

@@ -16,6 +16,8 @@ from .lattice import OPP, REFL, C, Q
 
 __all__ = [
     "BOUNDARIES",
+    "DEFAULT_BOUNDARY",
+    "normalise_boundary",
     "AXES",
     "prepare_domain",
     "pore_nodes",
@@ -30,9 +32,46 @@ __all__ = [
 
 #: allowed per-axis domain treatments
 BOUNDARIES = ("periodic", "mirror", "walls")
+#: the solver's default: periodic sides, the flow axis z mirrored
+DEFAULT_BOUNDARY = ("periodic", "periodic", "mirror")
 #: how a mirrored axis is solved: on the image alone between symmetry planes, or doubled
 MIRROR_MODES = ("half", "doubled")
 AXES = "xyz"
+
+
+def _check_choice(name, value, allowed):
+    """``value`` if it is one of the strings ``allowed``, else a ValueError naming ``name``."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name}={value!r} is not one of {', '.join(map(repr, allowed))}")
+    return value
+
+
+def normalise_boundary(boundary) -> tuple:
+    """The per-axis boundary kinds ``(x, y, z)`` from the solver's ``boundary`` argument: None
+    (the default, :data:`DEFAULT_BOUNDARY`), one kind for all axes, a 3-tuple or a dict of the
+    axes to change (``{'z': 'mirror'}``); refuses anything else with the key and the value."""
+    if boundary is None:
+        return DEFAULT_BOUNDARY
+    if isinstance(boundary, str):
+        _check_choice("boundary", boundary, BOUNDARIES)
+        return (boundary,) * 3
+    if isinstance(boundary, dict):
+        bad = set(boundary) - set("xyz")
+        if bad:
+            raise ValueError(f"boundary keys {sorted(bad)} are not axes; use 'x', 'y', 'z'")
+        out = list(DEFAULT_BOUNDARY)
+        for a, kind in boundary.items():
+            out["xyz".index(a)] = _check_choice(f"boundary[{a!r}]", kind, BOUNDARIES)
+        return tuple(out)
+    if isinstance(boundary, (tuple, list)) and len(boundary) == 3:
+        return tuple(
+            _check_choice(f"boundary[{a!r}]", k, BOUNDARIES)
+            for a, k in zip("xyz", boundary, strict=True)
+        )
+    raise ValueError(
+        f"boundary={boundary!r} must be None, one of {BOUNDARIES}, a 3-tuple of them "
+        "(x, y, z) or a dict such as {'z': 'mirror'}"
+    )
 
 
 def prepare_domain(

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from sedflow import _sphere_volumes as M
 from sedflow.deposition import Box, Packing
-from sedflow.deposition import _metrics as M
 
 V = 4.0 / 3.0 * np.pi
 
