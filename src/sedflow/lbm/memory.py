@@ -74,11 +74,12 @@ def memory_estimate(alpha, boundary=None, dtype: str = "float32", return_velocit
 
 def gradient_link_bytes(dtype: str) -> int:
     """Upper bound of the bytes per link of the gradient rule (:mod:`sedflow.lbm.gradient`):
-    slot offsets (2 x 2), weight, store index (8), neighbour coefficients (3), the implicit
+    slot offsets (2 x 2), weight, store index (4), neighbour coefficients (3), the CPU kernels'
+    two scalar coefficients and direction byte (:meth:`GradLinks.kernel_arrays`), the implicit
     entry of the node solve (offset 2, coefficient and its 3-vector) and at most one second
     node's velocity store (6) per link."""
     item = np.dtype(dtype).itemsize
-    return 4 + 8 + 2 + (1 + 3 + 1 + 3 + 6) * item
+    return 4 + 4 + 1 + 2 + (1 + 3 + 2 + 1 + 3 + 6) * item
 
 
 def check_memory(a, bnd, dtype, return_velocity, walls, mirror, started,
