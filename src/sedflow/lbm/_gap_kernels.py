@@ -53,8 +53,7 @@ def _slot_add(buf, t0, t1, walls, ub, back):  # pragma: no cover - compiled
     """Slots of gap links ``t0 .. t1`` (any nodes of the block: the node is the slot's offset
     modulo ``B``): ``+= g c_q . u`` with the node's velocity from ``ub``; with ``back`` the
     node's rest population gives the mass back (the gap rule conserves mass node by node).
-    The link arrays are taken from ``walls`` here, not passed in: an array argument of an
-    inlined helper costs Numba reference counts at every call (about 0.4 us per block)."""
+    The link arrays are taken from ``walls`` here, as in the other helpers."""
     gwa = walls[13]
     gcv = walls[14]
     mask = np.uint64(B - 1)

@@ -168,7 +168,8 @@ class GradLinks:
         (:meth:`_plane_signs`; ``q`` itself off the planes), so that the second node's part is
         ``rc1 c_rd1 . u(x + c_q)`` and the node part ``rc0 c_q . u(x)``.  ``rlat`` (19 x 4,
         storage dtype) is the lattice, ``c_q`` and ``w_q`` per row.  Against 3-vectors per
-        link this halves the rule's traffic per link (docs/lbm.md, "Benchmark")."""
+        link this halves the rule's traffic per link (docs/lbm.md, "The gradient rule for
+        one-sided links")."""
         dt = self.rnv.dtype
         q = (self.rwa // B).astype(np.int64)
         cq = C[q]
