@@ -13,52 +13,19 @@ import warnings
 import numpy as np
 
 from . import sparse
+from .arguments import check_image, check_positive, check_run_arguments
 from .checkpoint import fingerprint, load_checkpoint, remove_checkpoint, save_checkpoint
 from .fields import profile_on_sample, velocity_on_sample
 from .interior import interior_permeability
 from .lattice import CS2
-from .links import GAP_SCHEMES, LINK_SCHEMES, DomainWalls, domain_walls
+from .links import DomainWalls, domain_walls
 from .memory import bytes_per_node, check_memory, memory_estimate
 from .notes import MA_LIMIT, setup_notes, warn_run
 from .result import DARCY, VELOCITY_DEFINITION, FlowResult
-from .sparse import _check_choice, normalise_boundary
 from .stepping import Problem, run_direction
 
 __all__ = ["DARCY", "FlowResult", "permeability", "memory_estimate", "VELOCITY_DEFINITION"]
 
-_DIRECTIONS = ("x", "y", "z", "xyz")
-_COLLISIONS = ("trt", "bgk")
-_WALL_SCHEMES = ("halfway", "interpolated")
-_DTYPES = ("float32", "float64")
-
-
-# ----------------------------------------------------------------------------- validation
-
-
-def _check_positive(name, value, *, above=0.0, integer=False):
-    ok = (
-        isinstance(value, (int, np.integer))
-        if integer
-        else isinstance(value, (int, float, np.integer, np.floating))
-    )
-    if isinstance(value, bool) or not ok or not math.isfinite(float(value)) or value <= above:
-        kind = "an integer" if integer else "a finite number"
-        raise ValueError(f"{name}={value!r} must be {kind} > {above}")
-    return int(value) if integer else float(value)
-
-
-def _check_image(alpha) -> np.ndarray:
-    a = np.asarray(alpha)
-    if a.ndim != 3:
-        raise ValueError(f"alpha must be a 3-D image alpha[ix, iy, iz], got shape {a.shape}")
-    if a.dtype != np.bool_ and not np.issubdtype(a.dtype, np.integer):
-        raise ValueError(f"alpha must be an integer or boolean image of 0/1, got dtype {a.dtype}")
-    if a.size and (a.min() < 0 or a.max() > 1):
-        raise ValueError(
-            f"alpha must contain only 0 (grain) and 1 (pore), found values in "
-            f"[{a.min()}, {a.max()}]"
-        )
-    return a.astype(np.uint8, copy=False)
 
 
 # ----------------------------------------------------------------------------- main entry
@@ -201,43 +168,18 @@ def permeability(
         The run diverged (NaN/Inf or Mach blow-up).
     """
     t_start = time.perf_counter()
-    a = _check_image(alpha)
-    voxel_size = _check_positive("voxel_size", voxel_size)
-    _check_choice("direction", direction, _DIRECTIONS)
-    tau = _check_positive("tau", tau, above=0.5)
-    _check_choice("collision", collision, _COLLISIONS)
-    magic = _check_positive("magic", magic)
-    _check_choice("dtype", dtype, _DTYPES)
+    a = check_image(alpha)
+    voxel_size = check_positive("voxel_size", voxel_size)
+    tau = check_positive("tau", tau, above=0.5)
+    magic = check_positive("magic", magic)
+    tol = check_positive("tol", tol)
+    window, max_steps, force, bnd, interior_margin, axes = check_run_arguments(
+        a, direction, collision, dtype, window, max_steps, force, boundary, mirror,
+        initial_velocity, initial_k, walls, gap_scheme, link_scheme, interior_margin)
     from .cuda import resolve_device
 
     requested_device = device
     device, device_name = resolve_device(device)
-    tol = _check_positive("tol", tol)
-    window = _check_positive("window", window, integer=True, above=1)
-    if window % 2:
-        raise ValueError(f"window={window} must be even (the AA pattern advances in step pairs)")
-    max_steps = _check_positive("max_steps", max_steps, integer=True)
-    if max_steps < window:
-        raise ValueError(f"max_steps={max_steps} must be >= window={window}")
-    if force is not None:
-        force = _check_positive("force", force)
-    bnd = normalise_boundary(boundary)
-    _check_choice("mirror", mirror, sparse.MIRROR_MODES)
-    _check_initial(initial_velocity, initial_k, a.shape, direction)
-    _check_walls(walls, a.shape, bnd)
-    _check_choice("gap_scheme", gap_scheme, GAP_SCHEMES)
-    _check_choice("link_scheme", link_scheme, LINK_SCHEMES)
-    if interior_margin is not None:
-        pair = np.ndim(interior_margin) == 1 and len(interior_margin) == 2
-        interior_margin = tuple(_check_positive("interior_margin", m, integer=True, above=-1)
-                                for m in (interior_margin if pair else [interior_margin] * 2))
-    axes = [0, 1, 2] if direction == "xyz" else ["xyz".index(direction)]
-    for ax in axes:
-        if bnd[ax] == "walls":
-            raise ValueError(
-                f"boundary[{'xyz'[ax]!r}]='walls' closes the flow direction {'xyz'[ax]!r}; "
-                "use 'mirror' or 'periodic' along the flow axis"
-            )
 
     nu = (tau - 0.5) / 3.0
     tau_minus = 0.5 + magic / (tau - 0.5) if collision == "trt" else tau
@@ -309,51 +251,10 @@ def permeability(
     if resumed:  # said in the result and the run summary ("flow notes")
         note = "resumed from the checkpoint (" + ", ".join(resumed) + ")"
         common["notes"] = "; ".join(filter(None, [common["notes"], note]))
-    out = dict(steps=[], res=[], conv=[], ma=[], re=[], err=[])
-    hist = []
-    last = np.full((3, 3), np.nan)
-    velocity = [] if return_velocity else None
-    interior, profiles = [], []
-    updates, t_steps = 0, 0.0
-    for ax in run_axes:
-        fvec = np.zeros(3)
-        fvec[ax] = g
-        name = "xyz"[ax]
-        st = state.get(name, {})
-        if st.get("done", False) and not return_velocity and (
-                interior_margin is None or "profile" in st):
-            run = dict(U=st["U"], steps=int(st["steps"]), res=float(st["residual"]),
-                       conv=bool(st["conv"]), ma=float(st["ma"]), err=float(st["err"]), ff=None,
-                       dt=0.0, hist=[tuple(r) for r in st["hist"]], profile=st.get("profile"))
-        else:
-            run = run_direction(prob, fvec, ax, st, checkpoint, fp, state)
-            updates += (run["steps"] - int(st.get("steps", 0))) * n
-            t_steps += run["dt"]
-        hist.extend(run["hist"])
-        U = run["U"]
-        last[:, ax] = nu * U / g
-        if run["conv"]:
-            tensor[:, ax] = last[:, ax]
-        out["re"].append(float(np.abs(U).sum()) * n_sample / n * d_h / nu)
-        for key in ("steps", "res", "conv", "ma", "err"):
-            out[key].append(run[key])
-        if return_velocity:
-            velocity.append(velocity_on_sample(run["ff"], prob, fvec, nodes, shape, a.shape))
-        done = dict(U=U, steps=run["steps"], residual=run["res"], conv=run["conv"],
-                    ma=run["ma"], err=run["err"], done=True,
-                    hist=np.asarray(run["hist"], np.float64).reshape(-1, 4))
-        if interior_margin is not None:
-            prof = run.get("profile")
-            if prof is None:
-                prof = profile_on_sample(run["ff"], prob, fvec, nodes, shape, a.shape[ax])
-            done["profile"] = prof
-            profiles.append(prof)
-            ik = interior_permeability(prof, a.size // a.shape[ax], g, nu, interior_margin)
-            interior.append((ik.k_lu if run["conv"] else math.nan, *ik.window,
-                             ik.pressure_gradient))
-        state[name] = done
-        if checkpoint is not None and len(run_axes) > 1:
-            save_checkpoint(checkpoint, fp, state)
+    out, hist, last, velocity, interior, profiles, updates, t_steps = _solve_directions(
+        prob, run_axes, state, checkpoint, fp, tensor, g=g, nu=nu, n_sample=n_sample, d_h=d_h,
+        nodes=nodes, shape=shape, sample_shape=a.shape, return_velocity=return_velocity,
+        interior_margin=interior_margin)
     if not keep_checkpoint:
         remove_checkpoint(checkpoint)
 
@@ -390,6 +291,63 @@ def permeability(
         velocity=velocity,
         **common,
     )
+
+
+def _solve_directions(prob, run_axes, state, checkpoint, fp, tensor, *, g, nu, n_sample, d_h,
+                      nodes, shape, sample_shape, return_velocity, interior_margin) -> tuple:
+    """Run each force direction of ``run_axes`` (or take it, done, from the checkpoint
+    ``state``): fills the converged columns of ``tensor`` and returns ``(out, hist, last,
+    velocity, interior, profiles, updates, t_steps)``, the per-direction figures, the history
+    rows, the last columns whether converged or not, the velocity fields, the interior k rows,
+    the slice profiles, the node updates stepped and the stepping time [s]."""
+    n = prob.n
+    out = dict(steps=[], res=[], conv=[], ma=[], re=[], err=[])
+    hist = []
+    last = np.full((3, 3), np.nan)
+    velocity = [] if return_velocity else None
+    interior, profiles = [], []
+    updates, t_steps = 0, 0.0
+    for ax in run_axes:
+        fvec = np.zeros(3)
+        fvec[ax] = g
+        name = "xyz"[ax]
+        st = state.get(name, {})
+        if st.get("done", False) and not return_velocity and (
+                interior_margin is None or "profile" in st):
+            run = dict(U=st["U"], steps=int(st["steps"]), res=float(st["residual"]),
+                       conv=bool(st["conv"]), ma=float(st["ma"]), err=float(st["err"]), ff=None,
+                       dt=0.0, hist=[tuple(r) for r in st["hist"]], profile=st.get("profile"))
+        else:
+            run = run_direction(prob, fvec, ax, st, checkpoint, fp, state)
+            updates += (run["steps"] - int(st.get("steps", 0))) * n
+            t_steps += run["dt"]
+        hist.extend(run["hist"])
+        U = run["U"]
+        last[:, ax] = nu * U / g
+        if run["conv"]:
+            tensor[:, ax] = last[:, ax]
+        out["re"].append(float(np.abs(U).sum()) * n_sample / n * d_h / nu)
+        for key in ("steps", "res", "conv", "ma", "err"):
+            out[key].append(run[key])
+        if return_velocity:
+            velocity.append(velocity_on_sample(run["ff"], prob, fvec, nodes, shape, sample_shape))
+        done = dict(U=U, steps=run["steps"], residual=run["res"], conv=run["conv"],
+                    ma=run["ma"], err=run["err"], done=True,
+                    hist=np.asarray(run["hist"], np.float64).reshape(-1, 4))
+        if interior_margin is not None:
+            prof = run.get("profile")
+            if prof is None:
+                prof = profile_on_sample(run["ff"], prob, fvec, nodes, shape, sample_shape[ax])
+            done["profile"] = prof
+            profiles.append(prof)
+            cross = int(np.prod(sample_shape)) // sample_shape[ax]  # voxels per slice
+            ik = interior_permeability(prof, cross, g, nu, interior_margin)
+            interior.append((ik.k_lu if run["conv"] else math.nan, *ik.window,
+                             ik.pressure_gradient))
+        state[name] = done
+        if checkpoint is not None and len(run_axes) > 1:
+            save_checkpoint(checkpoint, fp, state)
+    return out, hist, last, velocity, interior, profiles, updates, t_steps
 
 
 def prepare_problem(keep, bnd, mirror, walls, image_shape, force, *, n_sample, nu, tau,
@@ -440,37 +398,6 @@ def prepare_problem(keep, bnd, mirror, walls, image_shape, force, *, n_sample, n
     prob = Problem(aa, n, n_sample, nu, tau, tau_minus, dtype, dwalls, tol, window, max_steps,
                    progress, symmetric=symmetric, device=device, device_note=device_note)
     return prob, nodes, shape, note, g, d_h
-
-
-def _check_walls(walls, shape, bnd) -> None:
-    if walls is None:
-        return
-    for name in ("node", "direction", "q"):
-        if not hasattr(walls, name):
-            raise ValueError(f"walls={type(walls).__name__} has no array {name!r}; pass a "
-                             "WallLinks (sedflow.grains.wall_distances) or None")
-    if tuple(getattr(walls, "shape", shape)) != tuple(shape):
-        raise ValueError(f"walls were computed for an image of shape {tuple(walls.shape)}, "
-                         f"not {tuple(shape)}")
-    wb = getattr(walls, "boundary", None)
-    if wb is not None and tuple(wb) != tuple(bnd):
-        raise ValueError(f"walls were computed for boundary={tuple(wb)!r} but the run uses "
-                         f"boundary={tuple(bnd)!r}; recompute them for this face treatment")
-
-
-def _check_initial(field, k, shape, direction) -> None:
-    if field is None:
-        if k is not None:
-            raise ValueError("initial_k is given without initial_velocity")
-        return
-    if direction == "xyz":
-        raise ValueError("initial_velocity starts one force direction; use direction='x', 'y' "
-                         "or 'z'")
-    f = np.asarray(field)
-    if f.shape != (3, *shape):
-        raise ValueError(f"initial_velocity has shape {f.shape}, expected {(3, *shape)} (3 "
-                         "components on the sample grid)")
-    _check_positive("initial_k", k)
 
 
 def _initial_start(field, k_m2, voxel_size, g, nodes, shape, sample_shape, bnd, ax, prob):
