@@ -161,10 +161,11 @@ class GradLinks:
         """The CPU kernels' arrays for a force along ``flow_axis``: ``(rptr, rj, rlptr, rwa,
         rk, rc1, rd1, rc0, rlat, sptr, sj, beta)``.
 
-        Per link 13 bytes in float32 (21 in float64) beside the slot offset ``rwa`` (from which the kernels take the
-        population ``q`` and the node): the store index ``rk``, the scalars ``rc1 = 3 w_q a1``
-        and ``rc0 = 3 w_q a0`` (storage dtype) and ``rd1`` (uint8), the lattice direction
-        whose vector is ``c_q`` with the signs of the second node's velocity
+        Per link 13 bytes in float32 (21 in float64) beside the slot offset ``rwa`` (from which
+        the kernels take the population ``q`` and the node): the store index ``rk``, the
+        scalars ``rc1 = 3 w_q a1`` and ``rc0 = 3 w_q a0`` (storage dtype) and ``rd1`` (uint8),
+        the lattice direction whose vector is ``c_q`` with the signs of the second node's
+        velocity
         (:meth:`_plane_signs`; ``q`` itself off the planes), so that the second node's part is
         ``rc1 c_rd1 . u(x + c_q)`` and the node part ``rc0 c_q . u(x)``.  ``rlat`` (19 x 4,
         storage dtype) is the lattice, ``c_q`` and ``w_q`` per row.  Against 3-vectors per
