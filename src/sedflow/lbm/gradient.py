@@ -165,12 +165,11 @@ class GradLinks:
         the kernels take the population ``q`` and the node): the store index ``rk``, the
         scalars ``rc1 = 3 w_q a1`` and ``rc0 = 3 w_q a0`` (storage dtype) and ``rd1`` (uint8),
         the lattice direction whose vector is ``c_q`` with the signs of the second node's
-        velocity
-        (:meth:`_plane_signs`; ``q`` itself off the planes), so that the second node's part is
-        ``rc1 c_rd1 . u(x + c_q)`` and the node part ``rc0 c_q . u(x)``.  ``rlat`` (19 x 4,
-        storage dtype) is the lattice, ``c_q`` and ``w_q`` per row.  Against 3-vectors per
-        link this halves the rule's traffic per link (docs/lbm.md, "The gradient rule for
-        one-sided links")."""
+        velocity (:meth:`_plane_signs`; ``q`` itself off the planes), so that the second
+        node's part is ``rc1 c_rd1 . u(x + c_q)`` and the node part ``rc0 c_q . u(x)``.
+        ``rlat`` (19 x 4, storage dtype) is the lattice, ``c_q`` and ``w_q`` per row.  The
+        3-vectors per link before took 40 bytes (docs/lbm.md, "The gradient rule for one-sided
+        links")."""
         dt = self.rnv.dtype
         q = (self.rwa // B).astype(np.int64)
         cq = C[q]
